@@ -22,7 +22,7 @@ from aerolab.airfoil.inverse import (
     sensitivity_scaling,
     stations,
 )
-from aerolab.airfoil.parameterization import CST
+from aerolab.airfoil.parameterization import CST, parse_spec
 from aerolab.errors import InputError
 
 
@@ -89,6 +89,23 @@ def test_parqnm_reaches_the_goal(parqnm_run, cst_2412):
     assert d["wall_time"] > 0
 
 
+def test_result_numbers_are_those_of_the_objective(target):
+    # the best and start points are solved in one final batch: the numbers must still be the
+    # objective's own, the start value with its thickness penalty (0.13: above NACA 0012)
+    run = design(target, naca("0012"), "cst:8", min_thickness=0.13, options={"maxfev": 100})
+    param, x0 = parse_spec("cst:8", naca("0012"), n_panels=160)
+    pre = Preconditioned(param, x0, sensitivity_scaling(target, param, x0))
+    fun = CpMismatch(target, pre, min_thickness=0.13)
+    best, start = run.result.x[None], np.zeros((1, x0.size))
+    assert run.rms_dcp == pytest.approx(np.sqrt(fun.mismatch(best)[0]), rel=1e-9)
+    assert run.rms_dcp_start == pytest.approx(np.sqrt(fun.mismatch(start)[0]), rel=1e-9)
+    assert run.history_rms[0] ** 2 == pytest.approx(fun(start[0]), rel=1e-9)
+    assert run.history_rms[0] > 2 * run.rms_dcp_start  # the penalty is in the start value
+    cu, cl = fun.surface_cp(best)
+    np.testing.assert_allclose(run.cp_upper, cu[0], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(run.cp_lower, cl[0], rtol=0, atol=1e-10)
+
+
 def test_qnmdif_by_name_converges(target):
     run = design(target, naca("0012"), "cst:8", method="qnmdif")
     assert run.method == "qnmdif"
@@ -148,8 +165,7 @@ def test_target_from_cp_files(tmp_path, target, cst_2412):
     lines += [f"{x:.8f} {c:.8f}" for x, c in zip(target.x_lower, target.cp_lower, strict=True)]
     lines += ["", "# upper surface"]
     lines += [
-        f"{x:.8f} {c:.8f}"
-        for x, c in zip(target.x_upper[::-1], target.cp_upper[::-1], strict=True)
+        f"{x:.8f} {c:.8f}" for x, c in zip(target.x_upper[::-1], target.cp_upper[::-1], strict=True)
     ]
     two = TargetCp.from_file(_write(tmp_path / "two.cp", "\n".join(lines) + "\n"), 4.0)
     for a, b in zip(two.at(xs), target.at(xs), strict=True):

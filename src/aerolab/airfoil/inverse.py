@@ -271,9 +271,12 @@ class CpMismatch:
         """Cp differences at the stations, upper then lower, scaled so that their sum of squares
         is the mismatch: ``(k, 2 len(xs))``."""
         V = np.atleast_2d(np.asarray(V, dtype=float))
+        return self.residuals_of(*self.surface_cp(V))
+
+    def residuals_of(self, cp_upper: np.ndarray, cp_lower: np.ndarray) -> np.ndarray:
+        """`residuals` from station Cps already computed (`surface_cp`), without a solve."""
         tu, tl = self._target()
-        cu, cl = self.surface_cp(V)
-        return np.hstack([cu - tu, cl - tl]) / np.sqrt(2.0 * self.xs.size)
+        return np.hstack([cp_upper - tu, cp_lower - tl]) / np.sqrt(2.0 * self.xs.size)
 
     def thickness_violation(self, V: np.ndarray) -> np.ndarray:
         """Sum of squared thickness shortfalls below ``min_thickness`` (TE included), ``(k,)``."""
@@ -576,11 +579,11 @@ def design(
         callback=None if rms_goal is None else _StopAt(float(rms_goal) ** 2),
         quiet=quiet,
     )
-    best = np.atleast_2d(res.x)
-    cu, cl = fun.surface_cp(best)
-    rms = float(np.sqrt(fun.mismatch(best)[0]))
-    f0 = float(fun(x0))
-    rms0 = float(np.sqrt(fun.mismatch(np.atleast_2d(x0))[0]))
+    # the best and the start point in one solve (with XFOIL: one process, not four)
+    cu, cl = fun.surface_cp(np.vstack([res.x, x0]))
+    mis = np.sum(fun.residuals_of(cu, cl) ** 2, axis=1)
+    rms, rms0 = (float(v) for v in np.sqrt(mis))
+    f0 = float(mis[1] + fun.penalty * fun.thickness_violation(np.atleast_2d(x0))[0])
     offset = n_pre if solver == "panel" else 0
     # evaluations so far: the start point, then the evaluator's count after each iteration
     counts = np.concatenate([[1], np.cumsum([int(rec.nfev) for rec in res.history])]) + offset
