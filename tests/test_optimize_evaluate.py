@@ -192,3 +192,93 @@ def test_process_pool_pins_blas_and_openmp_to_one_thread():
     with process_pool(2) as pool, Evaluator(report_thread_limits, 1, executor=pool) as ev:
         values = ev(np.array([[0.0], [1.0]]))
     np.testing.assert_array_equal(values, [[1.0, 1.0], [1.0, 1.0]])
+
+
+class RecordingThreads(ThreadPoolExecutor):
+    """A thread pool that records the number of points of every vectorized call submitted."""
+
+    def __init__(self, workers):
+        super().__init__(workers)
+        self.sizes = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.sizes.append(len(args[1]))
+        return super().submit(fn, *args, **kwargs)
+
+
+def vector_rosenbrock(X):
+    return np.array([rosenbrock(x) for x in X])
+
+
+@pytest.mark.parametrize(
+    ("k", "chunks_per_worker", "min_chunk", "sizes"),
+    [
+        (32, 1, 1, [16, 16]),  # the default: one chunk per worker
+        (32, 4, 1, [4] * 8),
+        (33, 2, 1, [9, 8, 8, 8]),
+        (8, 4, 3, [4, 4]),  # the floor: 8 points make at most 2 chunks of 3 or more
+        (32, 4, 3, [4] * 8),
+        (3, 4, 1, [1, 1, 1]),  # never more chunks than points
+        (3, 4, 8, [2, 1]),  # never fewer chunks than workers
+    ],
+)
+def test_vectorized_batch_is_split_into_chunks(k, chunks_per_worker, min_chunk, sizes):
+    pts = np.column_stack([np.linspace(-1.0, 1.0, k), np.linspace(0.0, 2.0, k)])
+    with (
+        RecordingThreads(2) as pool,
+        Evaluator(
+            vector_rosenbrock,
+            2,
+            executor=pool,
+            vectorized=True,
+            chunks_per_worker=chunks_per_worker,
+            min_chunk=min_chunk,
+        ) as ev,
+    ):
+        values = ev(pts)
+    assert pool.sizes == sizes
+    np.testing.assert_array_equal(values, vector_rosenbrock(pts))
+
+
+def test_one_worker_or_in_process_is_one_call_whatever_the_chunking():
+    pts = np.column_stack([np.linspace(-1.0, 1.0, 12), np.zeros(12)])
+    with (
+        RecordingThreads(1) as pool,
+        Evaluator(vector_rosenbrock, 2, executor=pool, vectorized=True, chunks_per_worker=4) as ev,
+    ):
+        ev(pts)
+    assert pool.sizes == [12]
+    calls = []
+
+    def counted(X):
+        calls.append(len(X))
+        return vector_rosenbrock(X)
+
+    with Evaluator(counted, 2, vectorized=True, chunks_per_worker=4) as ev:
+        ev(pts)
+    assert calls == [12]
+
+
+def test_chunking_keeps_failure_isolation_and_the_journal(tmp_path):
+    path = tmp_path / "run.jsonl"
+    pts = np.array([[0.5, 0.0], [-2.0, 0.0], [1.0, 1.0], [0.0, 2.0], [0.25, 0.5], [0.0, 0.0]])
+    expected = [0.25, np.inf, 2.0, 4.0, 0.3125, 0.0]
+    options = dict(vectorized=True, chunks_per_worker=2, journal=path)
+    with RecordingThreads(2) as pool, Evaluator(vector_picky, 2, executor=pool, **options) as ev:
+        values, errors = ev.evaluate(pts)
+    np.testing.assert_array_equal(values, expected)
+    assert errors[1] == "ValueError: a point below -1"
+    assert pool.sizes == [2, 2, 1, 1, 1, 1]  # 4 chunks, then the failed one point by point
+    assert ev.stats.computed == 6 and ev.stats.failed == 1
+    with RecordingThreads(2) as pool, Evaluator(vector_picky, 2, executor=pool, **options) as ev:
+        again, again_errors = ev.evaluate(pts)
+    np.testing.assert_array_equal(again, expected)
+    assert again_errors == errors and pool.sizes == [] and ev.stats.replayed == 6
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_chunking_options_must_be_whole_numbers(bad):
+    with pytest.raises(InputError, match="chunks_per_worker"):
+        Evaluator(vector_rosenbrock, 2, vectorized=True, chunks_per_worker=bad)
+    with pytest.raises(InputError, match="min_chunk"):
+        Evaluator(vector_rosenbrock, 2, vectorized=True, min_chunk=bad)

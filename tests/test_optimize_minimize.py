@@ -199,3 +199,35 @@ def test_progress_bar_is_silent_off_a_terminal(capsys):
     minimize(rosenbrock, [-1.2, 1.0])
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
+
+
+class RecordingThreads(ThreadPoolExecutor):
+    """A thread pool that records the number of points of every vectorized call submitted."""
+
+    def __init__(self, workers):
+        super().__init__(workers)
+        self.sizes = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.sizes.append(len(args[1]))
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_chunking_options_split_batches_and_keep_the_path():
+    x0 = np.zeros(4)
+    plain = minimize(rosenbrock, x0, vectorized=True)
+    with RecordingThreads(2) as pool:
+        chunked = minimize(
+            rosenbrock,
+            x0,
+            executor=pool,
+            vectorized=True,
+            options={"chunks_per_worker": 4, "min_chunk": 2},
+        )
+    np.testing.assert_allclose(chunked.x, plain.x, rtol=0, atol=1e-10)
+    assert chunked.nit == plain.nit and chunked.nfev == plain.nfev
+    # the 2n = 8 stencils and 8-point line searches in 4 chunks, every point submitted once
+    assert max(pool.sizes) <= 3 and pool.sizes.count(2) >= 4 * chunked.nit
+    assert sum(pool.sizes) == chunked.nfev
+    with pytest.raises(InputError, match="chunks_per_worker"):
+        minimize(rosenbrock, x0, vectorized=True, options={"chunks_per_worker": 0})

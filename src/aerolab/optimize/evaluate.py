@@ -137,8 +137,16 @@ class Evaluator:
     executor : Executor, int, str or None
         None evaluates in-process; see `aerolab.optimize.executors.resolve` for the rest.
     vectorized : bool
-        Whether ``fun`` takes a whole batch; with an executor, the batch is split into one chunk
-        per worker.
+        Whether ``fun`` takes a whole batch; with an executor, the batch is split into chunks,
+        one call each (see ``chunks_per_worker``).
+    chunks_per_worker : int
+        With an executor of more than one worker, a vectorized batch is split into up to this
+        many chunks per worker, of near equal size; a worker that finishes its chunk early takes
+        the next one, so chunks of uneven run time balance out. 1 (default): one chunk per
+        worker, the fewest calls. In-process or with one worker a batch is always one call.
+    min_chunk : int
+        Fewest points in a chunk when that makes fewer chunks than ``chunks_per_worker`` asks
+        for (a call may have a fixed cost, such as starting a program); default 1.
     journal : path, optional
         JSON-lines file to append every evaluated point to, and to replay from.
     timeout : float, optional
@@ -158,9 +166,14 @@ class Evaluator:
         journal: str | None = None,
         timeout: float | None = None,
         max_attempts: int = 3,
+        chunks_per_worker: int = 1,
+        min_chunk: int = 1,
     ) -> None:
         if not callable(fun):
             raise InputError(f"objective must be callable, got {type(fun).__name__}")
+        for name, value in (("chunks_per_worker", chunks_per_worker), ("min_chunk", min_chunk)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise InputError(f"{name} must be a whole number of at least 1, got {value!r}")
         if timeout is not None and not timeout > 0:
             raise InputError(f"evaluation timeout must be positive, got {timeout!r}")
         self.fun = fun
@@ -169,6 +182,8 @@ class Evaluator:
         self.vectorized = bool(vectorized)
         self.timeout = timeout
         self.max_attempts = int(max_attempts)
+        self.chunks_per_worker = int(chunks_per_worker)
+        self.min_chunk = int(min_chunk)
         self._executor, self._owned = executors.resolve(executor)
         self._replacements: list[Executor] = []
         self._journal: Journal | None = None
@@ -296,8 +311,16 @@ class Evaluator:
     def _tasks(self, rows: list[int]) -> list[_Task]:
         if not self.vectorized:
             return [_Task([r], False) for r in rows]
-        chunks = np.array_split(np.asarray(rows), min(len(rows), max(1, self.workers)))
+        chunks = np.array_split(np.asarray(rows), self._chunk_count(len(rows)))
         return [_Task(c.tolist(), True) for c in chunks if len(c)]
+
+    def _chunk_count(self, k: int) -> int:
+        """Chunks to split a vectorized batch of ``k`` points into."""
+        if self._executor is None or self.workers <= 1:
+            return 1
+        wanted = self.workers * self.chunks_per_worker
+        floor = max(self.workers, k // self.min_chunk)  # never fewer than one per worker
+        return max(1, min(k, wanted, floor))
 
     def _submit(self, task: _Task, X: np.ndarray) -> Future:
         ex = self._executor if self._executor is not None else _INLINE

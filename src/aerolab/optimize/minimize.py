@@ -28,6 +28,8 @@ _DEFAULTS: dict[str, Any] = {
     "line_refine": False,
     "eval_timeout": None,
     "speculative": "auto",
+    "chunks_per_worker": 1,
+    "min_chunk": 1,
 }
 
 
@@ -118,6 +120,10 @@ def minimize(
         (False), ``eval_timeout`` (seconds per evaluation), and for PARQNM ``speculative``
         ("auto": gradient stencils of the most promising trial points go with the line search
         when the executor has workers to spare; True, False, or a number of trial points).
+        With ``vectorized=True`` and an executor of several workers: ``chunks_per_worker`` (1:
+        each batch is one call per worker; more: smaller chunks, taken by whichever worker is
+        free, which evens out calls of uneven run time) and ``min_chunk`` (1: the fewest points
+        per chunk when more chunks are asked for than that allows); see `Evaluator`.
     callback : callable, optional
         Called after each iteration with an `OptimizeResult` of the current state; returning
         True or raising StopIteration stops the run.
@@ -157,6 +163,8 @@ def minimize(
         vectorized=vectorized,
         journal=journal,
         timeout=opts["eval_timeout"],
+        chunks_per_worker=opts["chunks_per_worker"],
+        min_chunk=opts["min_chunk"],
     ) as evaluator:
         settings = quasi_newton.Settings(
             maxiter=int(opts["maxiter"] or 200 * n),
