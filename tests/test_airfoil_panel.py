@@ -248,3 +248,67 @@ def test_coincident_nodes_are_refused():
         x[i], y[i] = x[j], y[j]
         with pytest.raises(InputError, match="coincide"):
             solve_arrays(x, y, 2.0)
+
+
+def test_vectorizable_log_and_atan2_match_numpy():
+    # the panel kernels' own log and atan2 (polynomials after range reduction) against NumPy
+    from numba import njit
+
+    from aerolab.airfoil.vecmath import atan2, log_positive
+
+    @njit
+    def logs(v):
+        out = np.empty_like(v)
+        for i in range(v.size):
+            out[i] = log_positive(v[i])
+        return out
+
+    @njit
+    def angles(yv, xv):
+        out = np.empty_like(yv)
+        for i in range(yv.size):
+            out[i] = atan2(yv[i], xv[i])
+        return out
+
+    rng = np.random.default_rng(7)
+    v = np.concatenate(
+        [np.exp(rng.uniform(-40.0, 40.0, 20000)), np.linspace(0.5, 2.0, 20001), [1.0, 2.0**-30]]
+    )
+    got, ref = logs(v), np.log(v)
+    assert np.max(np.abs(got - ref) / np.maximum(np.abs(ref), 1.0)) < 3e-15
+    assert logs(np.array([1.0]))[0] == 0.0
+    yv = rng.standard_normal(20000) * np.exp(rng.uniform(-12.0, 12.0, 20000))
+    xv = rng.standard_normal(20000) * np.exp(rng.uniform(-12.0, 12.0, 20000))
+    theta = np.linspace(-np.pi, np.pi, 20001)
+    yv = np.concatenate([yv, np.sin(theta), [0.0, 0.0, 1.0, -1.0, 0.0, 2.0, 2.0]])
+    xv = np.concatenate([xv, np.cos(theta), [1.0, -1.0, 0.0, 0.0, 0.0, 2.0, -2.0]])
+    assert np.max(np.abs(angles(yv, xv) - np.arctan2(yv, xv))) < 2e-15
+
+
+def test_threaded_batch_equals_one_thread(monkeypatch):
+    # a large batch is split over threads, one LAPACK call each; the numbers do not change
+    from aerolab.airfoil import panel
+
+    foils = [naca(f"{m}4{t}", 80) for m in (0, 2, 4) for t in (10, 12, 15)]
+    foils.append(naca("0012", 80, closed_te=True).repanel(81))
+    foils = [f for f in foils if f.n_points == 81]
+    X = np.stack([f.x for f in foils])
+    Y = np.stack([f.y for f in foils])
+    one = solve_arrays(X, Y, [0.0, 5.0], threads=1)
+    calls = []
+    real = np.linalg.solve
+
+    def counting(a, b):
+        calls.append(a.shape[0])
+        return real(a, b)
+
+    monkeypatch.setattr(np.linalg, "solve", counting)
+    two = solve_arrays(X, Y, [0.0, 5.0], threads=2)
+    assert sorted(calls) == [len(foils) // 2, len(foils) - len(foils) // 2]
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a, b)
+    monkeypatch.setenv("AEROLAB_NUM_THREADS", "3")
+    assert panel.default_threads() == 3
+    monkeypatch.delenv("AEROLAB_NUM_THREADS")
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # as in the engine's worker processes
+    assert panel.default_threads() == 1

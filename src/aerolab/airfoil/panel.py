@@ -21,9 +21,10 @@ point (the quarter chord by default).
 
 from __future__ import annotations
 
-import math
+import os
 import threading
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,199 +130,52 @@ class PanelResult:
         }
 
 
-class _Workspace:
-    """Scratch arrays for one contour of ``n`` nodes, reused from call to call (a fresh
-    ``(n, n)`` array costs page faults that take about as long as the arithmetic done on it).
-    One workspace per thread (see `_workspace`)."""
-
-    def __init__(self, n: int):
-        self.n = n
-        self.rr, self.lr = np.empty((n, n)), np.empty((n, n))
-        self.num, self.den = np.empty((n - 1, n)), np.empty((n - 1, n))
-        self.carry = np.empty(n)
-        self.tx, self.ty, self.L = np.empty(n - 1), np.empty(n - 1), np.empty(n - 1)
-
-
 _local = threading.local()
 
 
-def _workspace(n: int) -> _Workspace:
+def _scratch(n: int) -> np.ndarray:
+    """The assembly kernel's ``(10, n)`` scratch array, one per thread, reused between calls."""
     work = getattr(_local, "work", None)
-    if work is None or work.n != n:
-        work = _local.work = _Workspace(n)
+    if work is None or work.shape[1] != n:
+        work = _local.work = np.empty((10, n))
     return work
 
 
-def _pair_terms(x, y, tx, ty, L, rr, num, den):  # compiled by `_compiled`
-    """Panel lengths and tangents, node-pair squared distances, and the arguments of each
-    panel's angle (first pass; ``tx, ty, L`` are written too).
-
-    ``rr[k, i] = |P_i - P_k|**2`` (1 on the diagonal and, for a closed trailing edge, between
-    the first and last node, so that ``ln r`` and ``r**2 ln r`` count as their limit 0 there).
-    For panel ``k`` (node ``k`` to ``k+1``, unit tangent ``(tx, ty)``, length ``L``) and field
-    node ``i``, in panel coordinates ``xl = r1 . t`` and ``yl = t x r1``: ``num = -L yl`` and
-    ``den = xl (xl - L) + yl**2 = r1**2 - L xl``, so that ``atan2(num, den)`` is the angle the
-    panel subtends at the node. Returns the smallest off-diagonal ``r**2``, the shortest panel and
-    whether the trailing edge has a gap.
-    """
-    n = x.size
-    m = n - 1
-    for k in range(m):
-        dx = x[k + 1] - x[k]
-        dy = y[k + 1] - y[k]
-        L[k] = math.hypot(dx, dy)
-        tx[k] = dx / L[k]
-        ty[k] = dy / L[k]
-    for k in range(n):
-        r2, xk, yk = rr[k], x[k], y[k]
-        for i in range(n):
-            dx = x[i] - xk
-            dy = y[i] - yk
-            r2[i] = dx * dx + dy * dy
-        r2[k] = 1.0
-    gap = rr[0, m] > 0.0
-    if not gap:
-        rr[0, m] = 1.0
-        rr[m, 0] = 1.0
-    for k in range(m):
-        r2, nk, dk = rr[k], num[k], den[k]
-        xk, yk, txk, tyk, lk = x[k], y[k], tx[k], ty[k], L[k]
-        for i in range(n):
-            dx = x[i] - xk
-            dy = y[i] - yk
-            xl = dx * txk + dy * tyk
-            yl = dy * txk - dx * tyk
-            nk[i] = yl * -lk
-            dk[i] = r2[i] - xl * lk
-    return rr.min(), L.min(), gap
+_kernels = None
 
 
-def _panel_weights(at, carry, x, y, tx, ty, L, rr, lr, dth):  # compiled by `_compiled`
-    """Surface-panel coefficients of the transposed system ``at`` (second pass): the weights
-    ``w0`` and ``w1`` of the sheet strengths at nodes ``k`` and ``k+1`` in the stream function
-    (times ``4 pi``) of panel ``k`` at node ``i``; ``at[k, i]`` is panel ``k``'s ``w0`` plus
-    panel ``k-1``'s ``w1``.
-
-    With ``l = ln r**2`` (``lr``) and ``Q = r**2 ln r**2`` at the panel's two ends and ``dth``
-    the angle it subtends:
-
-    - ``I0 = xl l1 - xm l2 - 2 L - 2 yl dth`` (twice the integral of ``ln r`` over the panel,
-      ``xm = xl - L``),
-    - ``I1 = (xl (I0 + L) + (Q2 - Q1) / 2) / L - L / 2`` (twice the integral of ``(s / L) ln r``,
-      ``s`` measured from node ``k``),
-
-    and ``w0 = I0 - I1``, ``w1 = I1``. Each panel's ``w1`` waits in ``carry`` (a separate array
-    rather than the next row of ``at``, so that the compiler can vectorize the loop).
-    """
-    n = x.size
-    m = n - 1
-    for i in range(n):
-        carry[i] = 0.0
-    for k in range(m):
-        a0 = at[k]
-        l1, l2, q1, q2, t = lr[k], lr[k + 1], rr[k], rr[k + 1], dth[k]
-        xk, yk, txk, tyk, lk = x[k], y[k], tx[k], ty[k], L[k]
-        for i in range(n):
-            dx = x[i] - xk
-            dy = y[i] - yk
-            xl = dx * txk + dy * tyk
-            yl = dy * txk - dx * tyk
-            i0 = xl * l1[i] - (xl - lk) * l2[i] - 2.0 * lk - t[i] * yl * 2.0
-            dq = q2[i] * l2[i] - q1[i] * l1[i]
-            i1 = ((i0 + lk) * xl + dq * 0.5) / lk - 0.5 * lk
-            a0[i] = (i0 - i1) + carry[i]
-            carry[i] = i1
-    for i in range(n):
-        at[m, i] = carry[i]
-
-
-_kernels: tuple | None = None
-
-
-def _compiled() -> tuple:
-    """`_pair_terms`, `_panel_weights` and `_te_panel` compiled by Numba, on first use (the
-    machine code is cached next to this file, so later processes only load it)."""
+def _compiled():
+    """The compiled assembly kernels (`aerolab.airfoil.panel_kernels`), imported on first use."""
     global _kernels
     if _kernels is None:
-        from numba import njit
+        from aerolab.airfoil import panel_kernels
 
-        jit = njit(cache=True, error_model="numpy")  # x / 0 gives inf or nan, as in NumPy
-        _kernels = (jit(_pair_terms), jit(_panel_weights), jit(_te_panel))
+        _kernels = panel_kernels
     return _kernels
 
 
 def _fill_system(at: np.ndarray, x: np.ndarray, y: np.ndarray, sharp: bool) -> None:
-    """Write the transposed system matrix of one contour into ``at``, shape ``(N+1, N+1)``.
-
-    ``at[k, i]`` is the coefficient of unknown ``k`` (sheet strength at node ``k``, ``k = N`` the
-    stream-function constant) in the equation of row ``i``: the stream function at node ``i``
-    times ``4 pi`` for ``i < N``, the Kutta condition for ``i = N``. The transposed layout keeps
-    every panel's coefficients in one contiguous row.
-
-    The stream function of the linearly varying sheet is ``(1 / 2 pi)`` times the integral of
-    ``gamma(s) ln r`` (see `_panel_weights`). The logarithms (one per node pair, shared by the
-    two panels that meet at a node) and the arctangents (one per panel and node) are NumPy's
-    vectorized ones, between two compiled passes that do the rest of the arithmetic in
-    registers.
-    """
-    n = x.size
-    m = n - 1
-    w = _workspace(n)
-    pair_terms, panel_weights, te_panel = _compiled()
-    tx, ty, L = w.tx, w.ty, w.L
-    rmin, lmin, te_gap = pair_terms(x, y, tx, ty, L, w.rr, w.num, w.den)
-    if lmin <= 0.0:
+    """Write the transposed system matrix of one contour into ``at``, shape ``(N+1, N+1)``
+    (`aerolab.airfoil.panel_kernels.system`): ``at[k, i]`` is the coefficient of unknown ``k``
+    in equation ``i``, so that every panel's coefficients lie in one contiguous row."""
+    coincident, shortest = _compiled().system(at, x, y, sharp, _scratch(x.size))
+    if shortest <= 0.0:
         raise InputError("panel solver: two consecutive nodes coincide")
-    if rmin <= 0.0:
+    if coincident:
         raise InputError("panel solver: two nodes of the contour coincide")
-    np.log(w.rr, out=w.lr)
-    np.arctan2(w.num, w.den, out=w.den)
-    panel_weights(at, w.carry, x, y, tx, ty, L, w.rr, w.lr, w.den)
-    at[n, :n] = -1.0  # the stream-function constant (its unknown is 4 pi times it)
-    at[:, n] = 0.0
-    at[0, n] = at[m, n] = 1.0  # Kutta: gamma_0 + gamma_{N-1} = 0
-    if te_gap:
-        te_panel(at, x, y, w.lr[m], w.lr[0])
-    if sharp:
-        at[:, m] = 0.0  # smoothness of gamma at the trailing edge replaces node N-1's row
-        at[[0, 1, 2, m, m - 1, m - 2], m] = (1.0, -2.0, 1.0, -1.0, 2.0, -1.0)
 
 
-def _te_panel(at, x, y, l1, l2):  # compiled by `_compiled`
-    """Add the trailing-edge panel (node N-1 to node 0) of an open trailing edge to ``at``.
-
-    The panel carries a constant source ``sigma = (s x t) gamma_TE`` and a constant vortex
-    ``(s . t) gamma_TE``, with ``s`` the bisector of the trailing-edge angle, ``t`` the panel's
-    unit vector and ``gamma_TE = (gamma_0 - gamma_{N-1}) / 2``. In panel coordinates ``(xt, yt)``
-    of the field node (``xtm = xt - lt``), with ``l1, l2 = ln r**2`` from its two ends:
-    twice the vortex integral ``I0 = xt l1 - xtm l2 - 2 lt - 2 yt dth`` as for the surface
-    panels, and twice the source integral ``J = 2 (xt ph1 - xtm ph2) + yt (l1 - l2)``, with the
-    source angles ``ph`` measured so that the branch cut points downstream, out of the body.
-    """
-    n = x.size
-    m = n - 1
-    ex, ey = x[0] - x[m], y[0] - y[m]
-    lt = math.hypot(ex, ey)
-    ttx, tty = ex / lt, ey / lt
-    ux, uy = x[0] - x[1], y[0] - y[1]  # bisector of the trailing-edge angle, downstream
-    vx, vy = x[m] - x[m - 1], y[m] - y[m - 1]
-    un, vn = math.hypot(ux, uy), math.hypot(vx, vy)
-    sx, sy = ux / un + vx / vn, uy / un + vy / vn
-    sn = math.hypot(sx, sy)
-    sx, sy = sx / sn, sy / sn
-    c_src = sx * tty - sy * ttx  # s x t
-    c_vor = sx * ttx + sy * tty  # s . t
-    for i in range(n):
-        px, py = x[i] - x[m], y[i] - y[m]
-        xt = px * ttx + py * tty
-        yt = py * ttx - px * tty
-        xtm = xt - lt
-        dth = math.atan2(-lt * yt, xt * xtm + yt * yt)
-        i0t = xt * l1[i] - xtm * l2[i] - 2.0 * lt - 2.0 * yt * dth
-        jt = 2.0 * (xt * math.atan2(-xt, yt) - xtm * math.atan2(-xtm, yt)) + yt * (l1[i] - l2[i])
-        coef = 0.5 * (c_src * jt - c_vor * i0t)  # 4 pi times the stream function per gamma_TE
-        at[0, i] += coef
-        at[m, i] -= coef
+def _prepare(X, Y, chord) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    g, n = X.shape
+    if n < 4:
+        raise InputError(f"panel solver: at least 4 nodes needed, got {n}")
+    if chord is None:
+        chord = np.ptp(X, axis=1)
+    chord = np.broadcast_to(np.asarray(chord, dtype=float), (g,))
+    sharp = np.hypot(X[:, 0] - X[:, -1], Y[:, 0] - Y[:, -1]) < SHARP_TE * chord
+    return X, Y, chord, sharp
 
 
 def influence_matrix(X: np.ndarray, Y: np.ndarray, chord: np.ndarray | None = None) -> np.ndarray:
@@ -332,41 +186,76 @@ def influence_matrix(X: np.ndarray, Y: np.ndarray, chord: np.ndarray | None = No
     trailing edge, row N-1 the smoothness condition), row N the Kutta condition. The matrices
     are returned as transposed views of C-ordered arrays (see `_fill_system`).
     """
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    X, Y, _, sharp = _prepare(X, Y, chord)
     g, n = X.shape
-    if n < 4:
-        raise InputError(f"panel solver: at least 4 nodes needed, got {n}")
-    if chord is None:
-        chord = np.ptp(X, axis=1)
-    chord = np.broadcast_to(np.asarray(chord, dtype=float), (g,))
-    sharp = np.hypot(X[:, 0] - X[:, -1], Y[:, 0] - Y[:, -1]) < SHARP_TE * chord
     at = np.empty((g, n + 1, n + 1))
     for k in range(g):
         _fill_system(at[k], X[k], Y[k], bool(sharp[k]))
     return at.transpose(0, 2, 1)
 
 
+def default_threads() -> int:
+    """Threads a batched solve uses: ``$AEROLAB_NUM_THREADS``, else ``$OMP_NUM_THREADS`` (which
+    the engine's worker processes set to 1), else the processors this process may run on."""
+    for name in ("AEROLAB_NUM_THREADS", "OMP_NUM_THREADS"):
+        value = os.environ.get(name, "").strip()
+        if value.isdigit() and int(value) > 0:
+            return int(value)
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+MIN_PER_THREAD = 4  # geometries per thread below which a batch is not split
+_pools: dict[int, ThreadPoolExecutor] = {}
+
+
+def _thread_pool(k: int) -> ThreadPoolExecutor:
+    """The process's pool of ``k`` solver threads, started on first use."""
+    if k not in _pools:
+        _pools[k] = ThreadPoolExecutor(k, thread_name_prefix="aerolab-panel")
+    return _pools[k]
+
+
+def _solve_part(X, Y, sharp, B, at, part: slice) -> np.ndarray:
+    """Assemble and solve the contours ``part`` of a batch (one thread's share)."""
+    for k in range(part.start, part.stop):
+        _fill_system(at[k], X[k], Y[k], bool(sharp[k]))
+    return np.linalg.solve(at[part].transpose(0, 2, 1), B[part])
+
+
 def unit_solutions(
-    X: np.ndarray, Y: np.ndarray, chord: np.ndarray | None = None
+    X: np.ndarray,
+    Y: np.ndarray,
+    chord: np.ndarray | None = None,
+    threads: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Sheet strengths of the unit freestreams along x and along y, each ``(g, N)``."""
-    X = np.atleast_2d(np.asarray(X, dtype=float))
-    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    """Sheet strengths of the unit freestreams along x and along y, each ``(g, N)``.
+
+    A batch of at least ``2 * MIN_PER_THREAD`` contours is split over ``threads`` threads
+    (default `default_threads`), each assembling and factorizing its share (the compiled
+    assembly and LAPACK both run without the interpreter lock); the results do not depend on it.
+    """
+    X, Y, _, sharp = _prepare(X, Y, chord)
     g, n = X.shape
-    if chord is None:
-        chord = np.ptp(X, axis=1)
-    chord = np.broadcast_to(np.asarray(chord, dtype=float), (g,))
-    A = influence_matrix(X, Y, chord)
     # right-hand side: minus 4 pi times the freestream's stream function (y cos a - x sin a)
     B = np.zeros((g, n + 1, 2))
     np.multiply(Y, -2.0 * TWO_PI, out=B[:, :n, 0])
     np.multiply(X, 2.0 * TWO_PI, out=B[:, :n, 1])
-    sharp = np.hypot(X[:, 0] - X[:, -1], Y[:, 0] - Y[:, -1]) < SHARP_TE * chord
     B[sharp, n - 1, :] = 0.0
+    at = np.empty((g, n + 1, n + 1))
+    k = max(1, min(default_threads() if threads is None else int(threads), g // MIN_PER_THREAD))
+    bounds = np.linspace(0, g, k + 1).round().astype(int)
+    parts = [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
     try:
-        with _one_blas_thread():  # one batched LAPACK call; BLAS threads only slow it down
-            sol = np.linalg.solve(A, B)
+        with _one_blas_thread():  # LAPACK on small systems: BLAS threads only slow it down
+            if k == 1:
+                sol = _solve_part(X, Y, sharp, B, at, parts[0])
+            else:
+                pool = _thread_pool(k)
+                futures = [pool.submit(_solve_part, X, Y, sharp, B, at, p) for p in parts]
+                sol = np.concatenate([f.result() for f in futures])
     except np.linalg.LinAlgError:
         raise InputError("panel solver: singular system (degenerate contour?)") from None
     return sol[:, :n, 0], sol[:, :n, 1]
@@ -439,6 +328,7 @@ def solve_arrays(
     mach: float = 0.0,
     chord: np.ndarray | float | None = None,
     xref: np.ndarray | None = None,
+    threads: int | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Batched solve on raw coordinate arrays.
 
@@ -452,6 +342,8 @@ def solve_arrays(
         Reference length of the coefficients; default the x extent of each contour.
     xref : ndarray (g, 2), optional
         Moment reference; default (0.25, 0).
+    threads : int, optional
+        Threads of a large batch (see `unit_solutions`); default `default_threads`.
 
     Returns
     -------
@@ -466,7 +358,7 @@ def solve_arrays(
         chord = np.ptp(X, axis=1)
     chord = np.broadcast_to(np.asarray(chord, dtype=float), (X.shape[0],))
     alpha = np.radians(np.atleast_1d(np.asarray(alpha_deg, dtype=float)))
-    g0, g90 = unit_solutions(X, Y, chord)
+    g0, g90 = unit_solutions(X, Y, chord, threads)
     ca, sa = np.cos(alpha)[None, :, None], np.sin(alpha)[None, :, None]
     gamma = ca * g0[:, None, :] + sa * g90[:, None, :]
     cp = karman_tsien(1.0 - gamma * gamma, float(mach))
