@@ -520,6 +520,9 @@ def design(
     options : dict, optional
         Optimizer options (``maxfev`` 800 and ``gtol`` 1e-9 unless given, ``line_points`` ...;
         with XFOIL ``fd_step`` 1e-3 and ``fd_floor`` 1e-4, as its Cp has 5 decimals).
+        ``chunks_per_worker`` stays 1 with either solver: with XFOIL every further chunk is one
+        more XFOIL start, which cost more than the load balance gained (measured on 2 workers:
+        2 or 4 chunks per worker 5-15 % slower than 1).
     n_panels : int
         Panels of the design contours.
     min_thickness : float or ndarray
