@@ -152,18 +152,19 @@ class _Stop:
         return state.fun <= self.f
 
 
-def xfoil_parallel(latency: float):
+def xfoil_parallel(latency: float, repeats: int = 3):
     shape = _target()
     start = naca("0012")
     target = TargetCp.from_airfoil(shape, 4.0, solver="xfoil")
     rows = []
-    runs = {}
-    for workers in (1, 2):
-        with process_pool(workers) as pool:
-            list(pool.map(abs, range(workers)))  # start the workers outside the timing
-            runs[workers] = design(
-                target, start, "cst:8", solver="xfoil", executor=pool, rms_goal=GOAL
-            )
+    runs = {}  # the fastest run of each worker count
+    for _ in range(repeats):  # 1 and 2 workers alternate, so a slow spell hits both alike
+        for workers in (1, 2):
+            with process_pool(workers) as pool:
+                list(pool.map(abs, range(workers)))  # start the workers outside the timing
+                run = design(target, start, "cst:8", solver="xfoil", executor=pool, rms_goal=GOAL)
+            if workers not in runs or run.wall_time < runs[workers].wall_time:
+                runs[workers] = run
     for workers, r in runs.items():
         rows.append(
             [
@@ -230,7 +231,8 @@ def main() -> None:
         ["run", "evaluations", f"evals to rms {GOAL:g}", "wall time [s]", "rms dCp"], d_rows
     )
     print(d_table)
-    x_rows, speedup, lat_rows, ratio = xfoil_parallel(latency)
+    x_repeats = 3
+    x_rows, speedup, lat_rows, ratio = xfoil_parallel(latency, x_repeats)
     x_table = table(["run", "evaluations", "wall time [s]", "speed-up", "rms dCp"], x_rows)
     l_table = table(["run", "evaluations", "wall time [s]", "/ QNMDIF", "rms dCp"], lat_rows)
     print(x_table)
@@ -254,8 +256,10 @@ def main() -> None:
         f"**{'met' if d_met else 'not met'}**. Evaluations include the preconditioning batch "
         "(32 panel solves) where used. The target shape is the CST-8 fit of NACA 2412; with the "
         "exact NACA 2412 as target the rms stops at the CST-8 representation floor.\n\n"
-        "### XFOIL as the solver (inviscid, one XFOIL process per evaluation), to rms dCp 1e-3\n\n"
+        "### XFOIL as the solver (inviscid; a batch is one XFOIL process per worker), "
+        "to rms dCp 1e-3\n\n"
         + x_table
+        + f"\nBest of {x_repeats} runs per worker count, 1 and 2 processes alternating.\n"
         + f"\nGoal: 2 processes at least 1.8 times faster than 1: speed-up {speedup:.2f} "
         f"(**{'met' if speedup >= 1.8 else 'not met'}**).\n\n"
         f"Each XFOIL run also waits {latency * 1e3:g} ms, the latency of a remote node; PARQNM "
