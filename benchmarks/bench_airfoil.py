@@ -38,7 +38,7 @@ from aerolab.airfoil.inverse import (  # noqa: E402
     design,
     sensitivity_scaling,
 )
-from aerolab.airfoil.panel import solve_arrays  # noqa: E402
+from aerolab.airfoil.panel import default_threads, solve_arrays  # noqa: E402
 from aerolab.airfoil.parameterization import CST  # noqa: E402
 from aerolab.optimize import minimize, process_pool  # noqa: E402
 from aerolab.optimize.problems import Costly  # noqa: E402
@@ -66,6 +66,7 @@ def solver_speed(repeats: int):
         for t in (9, 11, 12, 15, 18)
     ]
     assert len(foils) == 50 and len({f.name for f in foils}) == 50
+    threads = default_threads()
     one = best_of(lambda: xfoil.run_many(foils[:1], [4.0]), repeats)
     fifty = best_of(lambda: xfoil.run_many(foils, [4.0]), repeats)
     x_new = (fifty - one) / 49
@@ -77,6 +78,7 @@ def solver_speed(repeats: int):
     raw_single = (
         best_of(lambda: [solve_arrays(x, y, 4.0) for x, y in zip(X, Y, strict=True)], repeats) / 50
     )
+    raw_one_thread = best_of(lambda: solve_arrays(X, Y, 4.0, threads=1), repeats) / 50
     raw_batched = best_of(lambda: solve_arrays(X, Y, 4.0), repeats) / 50
     ours = analyze(foils, 4.0)
     conv = [r.converged[0] for r in ref]
@@ -85,14 +87,32 @@ def solver_speed(repeats: int):
         ["XFOIL, one process per geometry", one * 1e3, 1.0 * one / x_new, "-"],
         ["XFOIL, new geometry in a running process", x_new * 1e3, 1.0, "anchor 4 ms"],
         ["panel, analyze() one geometry per call", single * 1e3, single / x_new, "<= 0.25"],
-        ["panel, analyze() 50 in one call", batched * 1e3, batched / x_new, "<= 0.05"],
+        [
+            f"panel, analyze() 50 in one call, {threads} threads",
+            batched * 1e3,
+            batched / x_new,
+            "<= 0.05",
+        ],
         ["panel, solve_arrays() one per call", raw_single * 1e3, raw_single / x_new, "<= 0.25"],
-        ["panel, solve_arrays() 50 in one call", raw_batched * 1e3, raw_batched / x_new, "<= 0.05"],
+        [
+            "panel, solve_arrays() 50 in one call, 1 thread",
+            raw_one_thread * 1e3,
+            raw_one_thread / x_new,
+            "-",
+        ],
+        [
+            f"panel, solve_arrays() 50 in one call, {threads} threads",
+            raw_batched * 1e3,
+            raw_batched / x_new,
+            "<= 0.05",
+        ],
     ]
     note = (
         f"XFOIL converged {sum(conv)} of 50; max |CL panel - CL XFOIL| over those: {dcl:.1e}. "
         "analyze() includes the leading-edge search of each Airfoil (for the chord and the "
-        "quarter-chord point); solve_arrays() is the design path (coordinates straight in)."
+        "quarter-chord point); solve_arrays() is the design path (coordinates straight in). "
+        f"A batched call splits its geometries over {threads} threads (the processors of this "
+        "machine; 1 inside the engine's worker processes); XFOIL runs on one."
     )
     return rows, note
 
