@@ -312,3 +312,20 @@ def test_threaded_batch_equals_one_thread(monkeypatch):
     monkeypatch.delenv("AEROLAB_NUM_THREADS")
     monkeypatch.setenv("OMP_NUM_THREADS", "1")  # as in the engine's worker processes
     assert panel.default_threads() == 1
+
+
+def _threaded_cl_sum(_=None) -> float:
+    foils = [naca(f"{m}412", 60) for m in range(8)]
+    X = np.stack([f.x for f in foils])
+    Y = np.stack([f.y for f in foils])
+    return float(solve_arrays(X, Y, 4.0, threads=2)[0].sum())
+
+
+def test_threaded_batch_in_a_forked_child():
+    # a child forked after the parent started its solver threads gets threads of its own
+    # (the inherited pool has no live threads: a batch submitted to it would wait forever)
+    import multiprocessing
+
+    expect = _threaded_cl_sum()
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        assert pool.map_async(_threaded_cl_sum, [0]).get(timeout=60) == [expect]

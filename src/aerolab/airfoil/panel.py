@@ -208,14 +208,16 @@ def default_threads() -> int:
 
 
 MIN_PER_THREAD = 4  # geometries per thread below which a batch is not split
-_pools: dict[int, ThreadPoolExecutor] = {}
+_pools: dict[tuple[int, int], ThreadPoolExecutor] = {}
 
 
 def _thread_pool(k: int) -> ThreadPoolExecutor:
-    """The process's pool of ``k`` solver threads, started on first use."""
-    if k not in _pools:
-        _pools[k] = ThreadPoolExecutor(k, thread_name_prefix="aerolab-panel")
-    return _pools[k]
+    """This process's pool of ``k`` solver threads, started on first use (keyed by process id:
+    a child forked from a process with a pool does not inherit its threads)."""
+    key = (os.getpid(), k)
+    if key not in _pools:
+        _pools[key] = ThreadPoolExecutor(k, thread_name_prefix="aerolab-panel")
+    return _pools[key]
 
 
 def _solve_part(X, Y, sharp, B, at, part: slice) -> np.ndarray:
