@@ -41,41 +41,72 @@ def register(subparsers: Any) -> None:
     sub = p.add_subparsers(dest="sysid_command", metavar="SUBCOMMAND")
     p.set_defaults(func=lambda args: _usage(p))
 
-    f = sub.add_parser("fit", help="identify the parameters of a case",
-                       description="Output-error fit of a built-in case or a TOML case file.")
+    f = sub.add_parser(
+        "fit",
+        help="identify the parameters of a case",
+        description="Output-error fit of a built-in case or a TOML case file.",
+    )
     f.add_argument("case", metavar="CASE_OR_TOML", help="built-in case name or TOML case file")
     f.add_argument("--data", metavar="PATH", help="folder with the case's files, or a data file")
-    f.add_argument("--method", choices=("gn", "lm"), default=None,
-                   help="Gauss-Newton with step halving (default) or Levenberg-Marquardt")
-    f.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="run the n+1 perturbed simulations on N worker processes "
-                   "(default: one batched simulation in this process)")
+    f.add_argument(
+        "--method",
+        choices=("gn", "lm"),
+        default=None,
+        help="Gauss-Newton with step halving (default) or Levenberg-Marquardt",
+    )
+    f.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run the n+1 perturbed simulations on N worker processes "
+        "(default: one batched simulation in this process)",
+    )
     f.add_argument("--max-iter", type=int, default=None, metavar="K", help="iteration limit")
     f.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
     f.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     f.set_defaults(func=fit)
 
-    s = sub.add_parser("simulate", help="simulate a case's measurements to CSV",
-                       description="Simulate the case's model with its start values (changed "
-                       "with --set) and measurement noise; writes a CSV that 'fit --data' reads.")
+    s = sub.add_parser(
+        "simulate",
+        help="simulate a case's measurements to CSV",
+        description="Simulate the case's model with its start values (changed "
+        "with --set) and measurement noise; writes a CSV that 'fit --data' reads.",
+    )
     s.add_argument("case", metavar="CASE_OR_TOML", help="built-in case name or TOML case file")
     s.add_argument("--data", metavar="PATH", help="where the measured inputs come from")
-    s.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="parameter value to simulate with (repeatable)")
-    s.add_argument("--noise-scale", type=float, default=1.0, metavar="S",
-                   help="multiplies the case's sensor noise levels (0: no noise)")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="parameter value to simulate with (repeatable)",
+    )
+    s.add_argument(
+        "--noise-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="multiplies the case's sensor noise levels (0: no noise)",
+    )
     s.add_argument("--seed", type=int, default=0, metavar="N", help="noise seed")
     s.add_argument("--out", required=True, metavar="FILE.csv", help="CSV file to write")
     s.set_defaults(func=simulate)
 
-    st = sub.add_parser("study", help="the stall note's experiment (C-160 and ATTAS data)",
-                        description="Symmetric model on a dynamic stall, prediction of the "
-                        "quasi-steady stall, asymmetric model on it (simulated C-160), and the "
-                        "asymmetric model on the real ATTAS quasi-steady stall runs.")
+    st = sub.add_parser(
+        "study",
+        help="the stall note's experiment (C-160 and ATTAS data)",
+        description="Symmetric model on a dynamic stall, prediction of the "
+        "quasi-steady stall, asymmetric model on it (simulated C-160), and the "
+        "asymmetric model on the real ATTAS quasi-steady stall runs.",
+    )
     st.add_argument("--out", required=True, metavar="DIR", help="run directory to write")
     st.add_argument("--data", metavar="DIR", help="folder of the ATTAS files (optional)")
-    st.add_argument("--quick", action="store_true",
-                    help="simulate the C-160 manoeuvres at 10 Hz instead of 20 Hz")
+    st.add_argument(
+        "--quick",
+        action="store_true",
+        help="simulate the C-160 manoeuvres at 10 Hz instead of 20 Hz",
+    )
     st.add_argument("--json", action="store_true", help="print result.json on stdout")
     st.set_defaults(func=study)
 
@@ -89,14 +120,18 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 
 def _progress(info) -> None:
-    print(f"  iteration {info.nit}: det R = {info.det_r:.6g}, halvings {info.halvings}, "
-          f"{info.wall_time:.2f} s", file=sys.stderr, flush=True)
+    print(
+        f"  iteration {info.nit}: det R = {info.det_r:.6g}, halvings {info.halvings}, "
+        f"{info.wall_time:.2f} s",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def fit(args: argparse.Namespace) -> int:
     """``aerolab sysid fit``."""
     from aerolab.flight.casefile import load_case
-    from aerolab.flight.plots import estimate_figures
+    from aerolab.report.flight import estimate_figures
     from aerolab.report.rundir import write_run_directory
 
     case = load_case(args.case)
@@ -113,23 +148,33 @@ def fit(args: argparse.Namespace) -> int:
     if args.workers:
         opts["executor"] = args.workers
     estimator = case.estimator(**opts)
-    print(f"aerolab sysid fit {case.name}: {len(data)} manoeuvre(s), {data.n_samples} samples",
-          file=sys.stderr, flush=True)
+    print(
+        f"aerolab sysid fit {case.name}: {len(data)} manoeuvre(s), {data.n_samples} samples",
+        file=sys.stderr,
+        flush=True,
+    )
     est = estimator.fit(data)
     result = est.to_dict()
     result["case"] = case.name
     headers, rows = est.table()
     write_run_directory(
-        args.out, f"aerolab sysid fit: {case.name}", result, headers, rows,
-        estimate_figures(est), notes=f"{case.description}. {est.message}; det R = "
+        args.out,
+        f"aerolab sysid fit: {case.name}",
+        result,
+        headers,
+        rows,
+        estimate_figures(est),
+        notes=f"{case.description}. {est.message}; det R = "
         f"{est.det_r:.6g} after {est.nit} iterations ({est.wall_time:.2f} s).",
     )
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{case.name}: {'converged' if est.converged else 'NOT converged'} "
-              f"({est.message}) in {est.nit} iterations, {est.wall_time:.2f} s; "
-              f"det R = {est.det_r:.6g}")
+        print(
+            f"{case.name}: {'converged' if est.converged else 'NOT converged'} "
+            f"({est.message}) in {est.nit} iterations, {est.wall_time:.2f} s; "
+            f"det R = {est.det_r:.6g}"
+        )
         for n, v, sd, r in rows:
             print(f"  {n:>18s} = {v: .6g}  (std {sd:.3g}, {r:.3g} %)")
         for a, b, r in est.high_correlations:
@@ -164,8 +209,9 @@ def simulate(args: argparse.Namespace) -> int:
             raise InputError(f"--set {name}: unknown parameter; known: {', '.join(params)}")
         p = params[name]
         if not p.lower <= value <= p.upper:
-            raise InputError(f"--set {name}={value:g}: outside the bounds [{p.lower:g}, "
-                             f"{p.upper:g}]")
+            raise InputError(
+                f"--set {name}={value:g}: outside the bounds [{p.lower:g}, {p.upper:g}]"
+            )
         params = params.set(name, value=value)
     if not str(args.out).lower().endswith(".csv"):
         raise InputError(f"--out {args.out}: the output must be a .csv file")
@@ -174,8 +220,11 @@ def simulate(args: argparse.Namespace) -> int:
     names = [*case.model.inputs, *case.model.outputs]
     names += [n for n in ("x_left", "x_right") if n in sim[0].channels]
     write_csv(args.out, sim, names)
-    print(f"wrote {args.out}: {len(sim)} manoeuvre(s), {sim.n_samples} samples, channels "
-          + ", ".join(names), file=sys.stderr)
+    print(
+        f"wrote {args.out}: {len(sim)} manoeuvre(s), {sim.n_samples} samples, channels "
+        + ", ".join(names),
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -183,8 +232,7 @@ def study(args: argparse.Namespace) -> int:
     """``aerolab sysid study``."""
     from aerolab.studies.stall_identification import run_study
 
-    result = run_study(args.out, data_dir=args.data, progress=True,
-                       dt=0.1 if args.quick else 0.05)
+    result = run_study(args.out, data_dir=args.data, progress=True, dt=0.1 if args.quick else 0.05)
     if args.json:
         print(json.dumps(result))
     else:

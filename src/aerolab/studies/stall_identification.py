@@ -55,11 +55,19 @@ def simulated_flight(dt: float = 0.05, seed: int = 0) -> tuple[FlightData, Fligh
     truth = c160.C160(asymmetric=True)
     base = truth.default_parameters().update(FLIGHT_CROSS)
     dyn = c160.simulate_manoeuvre(
-        truth, base.update(c160.TRUE_DYNAMIC), "dynamic", dt=dt, seed=seed,
+        truth,
+        base.update(c160.TRUE_DYNAMIC),
+        "dynamic",
+        dt=dt,
+        seed=seed,
         name="dynamic stall (simulated)",
     )
     qs = c160.simulate_manoeuvre(
-        truth, base.update(c160.TRUE_QUASI_STEADY), "quasi-steady", dt=dt, seed=seed + 1,
+        truth,
+        base.update(c160.TRUE_QUASI_STEADY),
+        "quasi-steady",
+        dt=dt,
+        seed=seed + 1,
         name="quasi-steady stall (simulated)",
     )
     return FlightData((dyn,)), FlightData((qs,))
@@ -87,14 +95,15 @@ def _fit_summary(est: Estimate, truth=None) -> dict[str, Any]:
         "rms": dict(zip(est.outputs, map(float, est.rms), strict=True)),
         "theil": dict(zip(est.outputs, map(float, est.theil), strict=True)),
         "high_correlations": [
-            [a, b, r] for a, b, r in est.high_correlations
+            [a, b, r]
+            for a, b, r in est.high_correlations
             if not (a.startswith("x0_") or b.startswith("x0_"))
         ],
     }
 
 
 def _c160_figure(est: Estimate, title: str):
-    from aerolab.flight.plots import time_histories
+    from aerolab.report.flight import time_histories
 
     t, z, y = est.time[0], est.measured[0], est.predicted[0]
     names = ("q", "alpha", "p", "r", "phi")
@@ -102,8 +111,10 @@ def _c160_figure(est: Estimate, title: str):
     xs = est.states[0]
     il, ir = est.state_names.index("x_left"), est.state_names.index("x_right")
     return time_histories(
-        t, {n: z[:, j] for n, j in zip(names, idx, strict=True)},
-        {n: y[:, j] for n, j in zip(names, idx, strict=True)}, title,
+        t,
+        {n: z[:, j] for n, j in zip(names, idx, strict=True)},
+        {n: y[:, j] for n, j in zip(names, idx, strict=True)},
+        title,
         extra={"x": [("x_L", xs[:, il]), ("x_R", xs[:, ir])]},
     )
 
@@ -124,53 +135,75 @@ def run_c160(progress: bool = False, dt: float = 0.05) -> tuple[dict[str, Any], 
     _say(progress, "C-160: symmetric model on the dynamic stall")
     est_dyn = OutputError(sym, sym.default_parameters(), free_x0=RIGID).fit(dyn)
     out["dynamic_symmetric"] = _fit_summary(est_dyn)
-    figs.append(Figure("fig1_dynamic_identification.png",
-                       "Fig. 1 (left): dynamic stall, symmetric model identified; flight "
-                       "(solid) and estimated (dashed), separation points x_L, x_R",
-                       _c160_figure(est_dyn, "dynamic stall: identification")))
+    figs.append(
+        Figure(
+            "fig1_dynamic_identification.png",
+            "Fig. 1 (left): dynamic stall, symmetric model identified; flight "
+            "(solid) and estimated (dashed), separation points x_L, x_R",
+            _c160_figure(est_dyn, "dynamic stall: identification"),
+        )
+    )
     stall_sym = {n: est_dyn.value(n) for n in ("a1", "alpha_star", "tau1", "tau2")}
     # 3. prediction of the quasi-steady stall: stall parameters fixed, initial conditions free
     _say(progress, "C-160: quasi-steady stall predicted with the dynamic-stall parameters")
     fixed = sym.default_parameters().update(stall_sym).fix(*stall_sym)
     est_pred = OutputError(sym, fixed, free_x0=RIGID).fit(qs)
     out["quasi_steady_prediction"] = _fit_summary(est_pred)
-    figs.append(Figure("fig1_quasi_steady_prediction.png",
-                       "Fig. 1 (right): quasi-steady stall simulated with the dynamic-stall "
-                       "parameters (only the initial conditions adjusted)",
-                       _c160_figure(est_pred, "quasi-steady stall: prediction")))
+    figs.append(
+        Figure(
+            "fig1_quasi_steady_prediction.png",
+            "Fig. 1 (right): quasi-steady stall simulated with the dynamic-stall "
+            "parameters (only the initial conditions adjusted)",
+            _c160_figure(est_pred, "quasi-steady stall: prediction"),
+        )
+    )
     # 4. asymmetric model on the quasi-steady stall: a1, alpha* per panel and tau2
     _say(progress, "C-160: asymmetric model on the quasi-steady stall")
     asym = c160.C160(asymmetric=True)
-    start = asym.default_parameters().update({
-        "a1_left": stall_sym["a1"], "a1_right": stall_sym["a1"],
-        "alpha_star_left": stall_sym["alpha_star"] - 0.005,
-        "alpha_star_right": stall_sym["alpha_star"] + 0.005,
-        "tau1": stall_sym["tau1"], "tau2": stall_sym["tau2"],
-    }).fix("tau1")
+    start = (
+        asym.default_parameters()
+        .update(
+            {
+                "a1_left": stall_sym["a1"],
+                "a1_right": stall_sym["a1"],
+                "alpha_star_left": stall_sym["alpha_star"] - 0.005,
+                "alpha_star_right": stall_sym["alpha_star"] + 0.005,
+                "tau1": stall_sym["tau1"],
+                "tau2": stall_sym["tau2"],
+            }
+        )
+        .fix("tau1")
+    )
     est_asym = OutputError(asym, start, free_x0=RIGID).fit(qs)
     out["quasi_steady_asymmetric"] = _fit_summary(est_asym, c160.TRUE_QUASI_STEADY)
-    figs.append(Figure("fig2_quasi_steady_identification.png",
-                       "Fig. 2: quasi-steady stall, asymmetric model identified",
-                       _c160_figure(est_asym, "quasi-steady stall: asymmetric model")))
+    figs.append(
+        Figure(
+            "fig2_quasi_steady_identification.png",
+            "Fig. 2: quasi-steady stall, asymmetric model identified",
+            _c160_figure(est_asym, "quasi-steady stall: asymmetric model"),
+        )
+    )
     # 5. with the cross and cross-coupling derivatives free
     _say(progress, "C-160: asymmetric model with Clr, Cnp, Clq, Cnq free")
     start_x = est_asym.parameters.free("Clr", "Cnp", "Clq", "Cnq")
     est_cross = OutputError(asym, start_x, free_x0=RIGID).fit(qs)
-    out["quasi_steady_cross"] = _fit_summary(
-        est_cross, {**c160.TRUE_QUASI_STEADY, **FLIGHT_CROSS}
+    out["quasi_steady_cross"] = _fit_summary(est_cross, {**c160.TRUE_QUASI_STEADY, **FLIGHT_CROSS})
+    figs.append(
+        Figure(
+            "fig3_cross_derivatives.png",
+            "Fig. 3: quasi-steady stall, asymmetric model with the cross and "
+            "cross-coupling derivatives Clr, Cnp, Clq, Cnq",
+            _c160_figure(est_cross, "quasi-steady stall: with cross derivatives"),
+        )
     )
-    figs.append(Figure("fig3_cross_derivatives.png",
-                       "Fig. 3: quasi-steady stall, asymmetric model with the cross and "
-                       "cross-coupling derivatives Clr, Cnp, Clq, Cnq",
-                       _c160_figure(est_cross, "quasi-steady stall: with cross derivatives")))
     return out, figs
 
 
 def run_attas(data_dir=None, progress: bool = False) -> tuple[dict[str, Any], list]:
     """The asymmetric regression model on the real ATTAS quasi-steady stall runs."""
     from aerolab.flight.cases import get_case
-    from aerolab.flight.plots import time_histories
     from aerolab.flight.stall import AsymmetricStallRegression, x0_static
+    from aerolab.report.flight import time_histories
     from aerolab.report.rundir import Figure
 
     data = get_case("attas-qs-stall").load(data_dir)
@@ -183,11 +216,14 @@ def run_attas(data_dir=None, progress: bool = False) -> tuple[dict[str, Any], li
         if not symmetric:  # start from the symmetric optimum, panels slightly apart
             s = ests["symmetric"]
             common = {n: s.value(n) for n in s.free_names if n in p}
-            p = p.update(common).update({
-                "a1_left": s.value("a1"), "a1_right": s.value("a1"),
-                "alpha_star_left": s.value("alpha_star") + 0.002,
-                "alpha_star_right": s.value("alpha_star") - 0.002,
-            })
+            p = p.update(common).update(
+                {
+                    "a1_left": s.value("a1"),
+                    "a1_right": s.value("a1"),
+                    "alpha_star_left": s.value("alpha_star") + 0.002,
+                    "alpha_star_right": s.value("alpha_star") - 0.002,
+                }
+            )
         ests[label] = OutputError(model, p).fit(data)
         out[label] = _fit_summary(ests[label])
     a = ests["asymmetric"]
@@ -222,14 +258,20 @@ def run_attas(data_dir=None, progress: bool = False) -> tuple[dict[str, Any], li
         xl = x0_static(al - tau * al_dot, a.value("a1_left"), a.value("alpha_star_left"))
         xr = x0_static(al - tau * al_dot, a.value("a1_right"), a.value("alpha_star_right"))
         fig = time_histories(
-            m.time, {o: z[:, a.outputs.index(o)] for o in names},
+            m.time,
+            {o: z[:, a.outputs.index(o)] for o in names},
             {o: y[:, a.outputs.index(o)] for o in names},
             f"ATTAS {m.name}: asymmetric separation model",
             extra={"X": [("X_L", xl), ("X_R", xr)]},
         )
-        figs.append(Figure(f"attas_qst{r + 1}_asymmetric.png",
-                           f"ATTAS {m.name}: coefficients from the flight data (solid) and "
-                           "the asymmetric model (dashed); separation points X_L, X_R", fig))
+        figs.append(
+            Figure(
+                f"attas_qst{r + 1}_asymmetric.png",
+                f"ATTAS {m.name}: coefficients from the flight data (solid) and "
+                "the asymmetric model (dashed); separation points X_L, X_R",
+                fig,
+            )
+        )
     return out, figs
 
 
@@ -266,11 +308,15 @@ def run_study(
     notes = (
         "Simulated C-160 manoeuvres (known parameters) and the real ATTAS quasi-steady stall "
         "runs. Theil inequality of the quasi-steady prediction with the dynamic-stall "
-        "parameters: " + ", ".join(f"{k} {pred[k]:.3f}" for k in (*LONGITUDINAL, *LATERAL))
+        "parameters: "
+        + ", ".join(f"{k} {pred[k]:.3f}" for k in (*LONGITUDINAL, *LATERAL))
         + "; after identifying the asymmetric model: "
-        + ", ".join(f"{k} {c['quasi_steady_asymmetric']['theil'][k]:.3f}"
-                    for k in (*LONGITUDINAL, *LATERAL)) + "."
+        + ", ".join(
+            f"{k} {c['quasi_steady_asymmetric']['theil'][k]:.3f}" for k in (*LONGITUDINAL, *LATERAL)
+        )
+        + "."
     )
-    write_run_directory(out, "Stall identification from flight data", result, headers, rows,
-                        figs, notes)
+    write_run_directory(
+        out, "Stall identification from flight data", result, headers, rows, figs, notes
+    )
     return result

@@ -1,4 +1,4 @@
-"""Plots of identification results (matplotlib, drawn off-screen): measured against estimated
+"""Plots of flight identification results (matplotlib, drawn off-screen): measured against estimated
 time histories, separation points, the cost history."""
 
 from __future__ import annotations
@@ -8,8 +8,22 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 #: Outputs shown in degrees (and their rates in deg/s).
-_DEG = {"alpha", "beta", "theta", "phi", "psi", "p", "q", "r", "pdot", "qdot", "rdot", "de",
-        "da", "dr"}
+_DEG = {
+    "alpha",
+    "beta",
+    "theta",
+    "phi",
+    "psi",
+    "p",
+    "q",
+    "r",
+    "pdot",
+    "qdot",
+    "rdot",
+    "de",
+    "da",
+    "dr",
+}
 
 
 def _plt():
@@ -28,8 +42,10 @@ def _label(name: str) -> tuple[float, str]:
     if name in _SI:
         return 1.0, f"{name} [{_SI[name]}]"
     if name in _DEG:
-        unit = "deg" if name in {"alpha", "beta", "theta", "phi", "psi", "de", "da", "dr"} else (
-            "deg/s2" if name.endswith("dot") else "deg/s"
+        unit = (
+            "deg"
+            if name in {"alpha", "beta", "theta", "phi", "psi", "de", "da", "dr"}
+            else ("deg/s2" if name.endswith("dot") else "deg/s")
         )
         return 180.0 / np.pi, f"{name} [{unit}]"
     return 1.0, name
@@ -50,8 +66,14 @@ def time_histories(
     plt = _plt()
     names = list(measured)
     panels = len(names) + (len(extra) if extra else 0)
-    fig, axes = plt.subplots(panels, 1, figsize=(7, 1.6 * panels + 0.6), sharex=True,
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(
+        panels,
+        1,
+        figsize=(7, 1.6 * panels + 0.6),
+        sharex=True,
+        constrained_layout=True,
+        squeeze=False,
+    )
     axes = axes[:, 0]
     for ax, n in zip(axes, names, strict=False):
         f, lab = _label(n)
@@ -60,7 +82,7 @@ def time_histories(
             ax.plot(time, f * np.asarray(estimated[n]), "r--", lw=1.2, label="estimated")
         ax.set_ylabel(lab)
     if extra:
-        for ax, (panel, lines) in zip(axes[len(names):], extra.items(), strict=True):
+        for ax, (panel, lines) in zip(axes[len(names) :], extra.items(), strict=True):
             for (lab, v), style in zip(lines, ("b-", "g--", "m-.", "c:"), strict=False):
                 ax.plot(time, v, style, lw=1.2, label=lab)
             ax.set_ylabel(panel)
@@ -99,8 +121,16 @@ def estimate_figures(est, prefix: str = "fit") -> list:
             il, ir = est.state_names.index("x_left"), est.state_names.index("x_right")
             extra = {"x": [("x_L", xs[:, il]), ("x_R", xs[:, ir])]}
         fig = time_histories(t, meas, pred, f"manoeuvre {k + 1}", extra)
-        figs.append(Figure(f"{prefix}_manoeuvre{k + 1}.png",
-                           f"manoeuvre {k + 1}: measured (solid) and estimated (dashed)", fig))
-    figs.append(Figure(f"{prefix}_det_r.png", "det R against the iteration",
-                       cost_history(est.det_r_history)))
+        figs.append(
+            Figure(
+                f"{prefix}_manoeuvre{k + 1}.png",
+                f"manoeuvre {k + 1}: measured (solid) and estimated (dashed)",
+                fig,
+            )
+        )
+    figs.append(
+        Figure(
+            f"{prefix}_det_r.png", "det R against the iteration", cost_history(est.det_r_history)
+        )
+    )
     return figs
