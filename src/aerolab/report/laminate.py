@@ -1,0 +1,141 @@
+"""Reports of ``aerolab laminate``: the text of ``analyze`` and ``box``, and the plot and run
+directory of a stacking-sequence optimization (``optimize``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import aerolab.report.plots  # noqa: F401  (selects the off-screen backend)
+from aerolab.report.rundir import Figure, write_run_directory
+
+
+def _matrix(name: str, m: np.ndarray, unit: str) -> str:
+    rows = ["  [" + "  ".join(f"{v: .4e}" for v in row) + "]" for row in m]
+    return f"{name} ({unit}):\n" + "\n".join(rows)
+
+
+def _constants(lam) -> dict[str, float]:
+    ec = lam.engineering_constants()
+    return {k: getattr(ec, k) for k in ("Ex", "Ey", "Gxy", "nuxy", "nuyx", "Efx", "Efy", "Gfxy")}
+
+
+def laminate_data(lam) -> dict[str, Any]:
+    """The ``--json`` dict of ``laminate analyze`` (SI units, plies from the bottom surface)."""
+    return {
+        "material": lam.material.name,
+        "plies_deg": list(lam.angles_deg),
+        "ply_thickness": lam.t_ply,
+        "thickness": lam.thickness,
+        "symmetric": lam.is_symmetric,
+        "balanced": lam.is_balanced,
+        "A": lam.A.tolist(),
+        "B": lam.B.tolist(),
+        "D": lam.D.tolist(),
+        "engineering_constants": _constants(lam),
+    }
+
+
+def laminate_text(layup: str, lam) -> str:
+    """The text report of ``laminate analyze``: plies, A, B, D and the engineering constants."""
+    yes = {True: "yes", False: "no"}
+    return "\n".join(
+        [
+            f"{layup}: {lam.n_plies} plies of {lam.material.name}, "
+            f"{lam.thickness * 1e3:.4g} mm; plies from the bottom: "
+            + " / ".join(f"{a:g}" for a in lam.angles_deg),
+            f"symmetric: {yes[bool(lam.is_symmetric)]}, balanced: {yes[bool(lam.is_balanced)]}",
+            _matrix("A", lam.A, "N/m"),
+            _matrix("B", lam.B, "N"),
+            _matrix("D", lam.D, "N m"),
+            "engineering constants: "
+            + ", ".join(
+                f"{k} = {v / 1e9:.4g} GPa" if k[0] in "EG" else f"{k} = {v:.4g}"
+                for k, v in _constants(lam).items()
+            ),
+        ]
+    )
+
+
+def box_text(section, material: str, strength_ratio: dict[str, float] | None = None) -> str:
+    """The text report of ``laminate box``: stiffnesses, couplings, ``K`` (and strength ratios)."""
+    stiff = section.stiffness
+    lines = [
+        f"box {section.width:g} m x {section.height:g} m, {material}",
+        f"EA = {stiff.EA:.5g} N, EI_flap = {stiff.EI_flap:.5g} N m^2, "
+        f"EI_lag = {stiff.EI_lag:.5g} N m^2, GJ = {stiff.GJ:.5g} N m^2",
+        f"couplings: extension-twist {stiff.extension_twist:.4g} N m, flap-twist "
+        f"{stiff.flap_twist:.4g} N m^2, lag-twist {stiff.lag_twist:.4g} N m^2; "
+        f"mass {stiff.mass_per_length:.4g} kg/m",
+        _matrix("K [u', w'', v'', phi']", stiff.K, "SI"),
+    ]
+    if strength_ratio is not None:
+        lines.append(
+            "smallest Tsai-Wu strength ratio: "
+            + ", ".join(f"{w} {r:.4g}" for w, r in strength_ratio.items())
+        )
+    return "\n".join(lines)
+
+
+def stacking_figure(result) -> Any:
+    """Normalized tip displacements of the reference and the optimum, and the annealing history."""
+    import matplotlib.pyplot as plt
+
+    n = len(result.optimum.normalized)
+    labels = ["flap w", "lag v", "twist phi"] if n == 3 else [f"d{i + 1}" for i in range(n)]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    x = np.arange(len(result.optimum.normalized))
+    ax.bar(x - 0.2, result.reference.normalized, 0.4, label="reference")
+    ax.bar(x + 0.2, result.optimum.normalized, 0.4, label="optimum")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("tip displacement / reference")
+    ax.legend()
+    hist = getattr(result.anneal, "history", ())
+    if hist:
+        ax2.plot(np.cumsum([h.nfev for h in hist]), [h.fun for h in hist], marker=".")
+    ax2.set_xlabel("evaluations")
+    ax2.set_ylabel("best objective (K-S)")
+    ax2.grid(True, alpha=0.3)
+    return fig
+
+
+def stacking_result(result, config: dict) -> dict[str, Any]:
+    """The ``result.json`` of a stacking run: the result's JSON and the ``config`` it came from."""
+    data = json.loads(result.to_json())
+    data["config"] = config
+    return data
+
+
+def write_stacking(out: str | Path, result, data: dict[str, Any], table: str) -> Path:
+    """Run directory of a stacking optimization: ``result.json`` (``data``), the plot,
+    ``table2.md`` (``table``) and ``report.html``; returns the report path."""
+    ref, opt = result.reference, result.optimum
+    report = write_run_directory(
+        out,
+        "Box-beam stacking-sequence optimization",
+        data,
+        headers=["", "reference", "optimum"],
+        rows=[
+            ["K-S objective", ref.objective, opt.objective],
+            *[[f"tip {k}", ref.tip[k], opt.tip[k]] for k in ("w", "v", "phi")],
+            *[
+                [f"Tsai-Wu R, {w}", ref.strength_ratio[w], opt.strength_ratio[w]]
+                for w in opt.strength_ratio
+            ],
+            ["feasible", str(ref.feasible), str(opt.feasible)],
+        ],
+        figures=[
+            Figure(
+                "tip_displacements.png",
+                "Normalized tip displacements and annealing history",
+                stacking_figure(result),
+            )
+        ],
+        notes="Stacking sequences (half laminates, outer ply first) in the layout of Table 2 "
+        "are in table2.md.",
+    )
+    (Path(out) / "table2.md").write_text(table)
+    return report
