@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from aerolab.errors import InputError
 
@@ -28,6 +31,30 @@ def _table(headers: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
     body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in row) + "</tr>" for row in rows)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` for JSON: arrays become lists, NaN and inf become None (JSON has neither), through
+    dicts, lists and tuples."""
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def text_table(headers: Sequence[str], rows: Sequence[Sequence[Any]], spec: str = ".4g") -> str:
+    """A plain-text table: columns padded to their widest cell, floats formatted with ``spec``."""
+    cells = [[format(v, spec) if isinstance(v, float) else str(v) for v in row] for row in rows]
+    lines = [list(headers), *cells]
+    widths = [max(len(c) for c in column) for column in zip(*lines, strict=True)]
+    return "\n".join(
+        "  ".join(c.ljust(w) for c, w in zip(line, widths, strict=True)).rstrip() for line in lines
+    )
 
 
 def write_run_directory(
