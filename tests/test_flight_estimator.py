@@ -162,6 +162,35 @@ def test_initial_states_and_biases_per_manoeuvre():
     assert len(est.predicted) == 2 and est.predicted[1].shape == (200, 2)
 
 
+def test_repr_is_a_short_report_not_the_arrays():
+    import dataclasses
+
+    model, data = _small(3)
+    est = OutputError(model, x0=np.zeros(2)).fit(data)
+    text = repr(est)
+    lines = text.splitlines()
+    assert str(est) == text
+    assert lines[0] == (
+        f"Estimate(method='gn', converged=True, nit={est.nit}, nfev={est.nfev}, "
+        f"det_r={est.det_r:.6g})"
+    )
+    assert lines[1] == f"  message: {est.message}"
+    rows = {line.split("=")[0].strip(): line for line in lines[2:6]}
+    assert list(rows) == list(est.free_names) == list(TRUE2)
+    for name, v, sd in zip(est.free_names, est.x, est.std, strict=True):
+        assert f"{v: .6g}" in rows[name] and f"± {sd:.2g}" in rows[name]
+    assert "fixed: 2 parameters" in text  # the initial states, fixed at zero
+    assert len(lines) <= 8 and len(text) < 600
+    assert "array" not in text and "[" not in text  # no time histories, no matrices
+    bounded = dataclasses.replace(est, at_bounds=("a22",))
+    assert [line.endswith("at bound") for line in repr(bounded).splitlines()[2:6]] == [
+        False,
+        False,
+        True,
+        False,
+    ]
+
+
 def test_estimator_input_errors():
     model, data = _small(1)
     with pytest.raises(InputError, match="method"):

@@ -162,6 +162,33 @@ class Estimate:
     def value(self, name: str) -> float:
         return self.parameters[name].value
 
+    def __repr__(self) -> str:
+        """A short report: the run, then each free parameter as value ± standard deviation.
+
+        The arrays (covariance, time histories) stay out of it; they are fields to read.
+        """
+        lines = [
+            f"Estimate(method={self.method!r}, converged={self.converged}, nit={self.nit}, "
+            f"nfev={self.nfev}, det_r={self.det_r:.6g})",
+            f"  message: {self.message}",
+        ]
+        width = max((len(n) for n in self.free_names), default=0)
+        at_bounds = set(self.at_bounds)
+        for name, v, sd, rel in zip(self.free_names, self.x, self.std, self.rel_std, strict=True):
+            units = self.parameters[name].units if name in self.parameters else ""
+            rel_txt = f"{100 * rel:.2g} %" if math.isfinite(rel) else "-"
+            sd_txt = f"{sd:.2g}" + (f" {units}" if units else "")
+            line = f"  {name:<{width}} = {f'{v: .6g}':<12} ± {sd_txt:<8}  ({rel_txt})"
+            lines.append(line + ("  at bound" if name in at_bounds else ""))
+        n_fixed = len(self.parameters) - len(self.free_names)
+        if n_fixed:
+            lines.append(f"  fixed: {n_fixed} parameter{'s' if n_fixed != 1 else ''}")
+        if self.high_correlations:
+            pairs = ", ".join(f"{a}/{b} {r:+.3f}" for a, b, r in self.high_correlations[:5])
+            more = len(self.high_correlations) - 5
+            lines.append(f"  high correlations: {pairs}{f' (+{more} more)' if more > 0 else ''}")
+        return "\n".join(lines)
+
     def table(self) -> tuple[list[str], list[list[Any]]]:
         headers = ["parameter", "estimate", "std", "rel. std [%]"]
         rows = [
