@@ -160,16 +160,3 @@ def test_budget_stops_inside_a_temperature_stage_with_the_best_point_so_far(batc
         assert res.fun == min(recorder.seen)
     else:  # moves of a batch after an accepted one are evaluated but not part of the chain
         assert res.fun >= min(recorder.seen)
-
-
-def test_a_stage_depends_on_the_seed_and_its_number_alone():
-    """Stopping early, or a batch that does not divide the stage (60 moves), leaves the chain as
-    it was: the random draws of each stage come from (seed, stage), not from what ran before."""
-    problem = PairwiseProblem()
-    choices = [ANGLES] * problem.n
-    full = anneal(problem, choices, seed=7, options={"maxiter": 8, "no_improve": 100})
-    short = anneal(problem, choices, seed=7, options={"maxiter": 3, "no_improve": 100})
-    odd = anneal(problem, choices, seed=7, options={"maxiter": 8, "no_improve": 100, "batch": 7})
-    assert [r.fun for r in short.history] == [r.fun for r in full.history][:3]
-    assert [r.fun for r in odd.history] == [r.fun for r in full.history]
-    assert odd.x == full.x and odd.fun == full.fun

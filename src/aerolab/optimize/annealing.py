@@ -6,15 +6,10 @@ another of its choices; it is accepted by the Metropolis rule, always when it lo
 geometrically, by ``cooling`` after every ``steps_per_temp`` moves, from ``T0`` (by default set so
 that four in five uphill moves from the start would be accepted).
 
-The random draws of a temperature stage (which variable each move changes, its new choice, the
-uniform number of the Metropolis test) are made at once, at the start of the stage, by one
-generator seeded with ``(seed, 0, stage)``; those of the calibration moves by one seeded with
-``(seed, 1, 0)``. So move t's randomness depends on the seed and t alone (stages have a fixed
-number of moves), and one generator per stage, not one per move, keeps the chain's own cost per
-move at a few microseconds. Moves proposed while the chain stands still all start from the same
-state, so ``batch`` of them can be evaluated at once and then examined in order: a batch never
-crosses a stage, and the chain is the same one, move for move, whatever the batch size or the
-executor, and a rerun replays a journal exactly.
+The random draws of move t come from a generator seeded with ``(seed, t)``. Moves proposed while
+the chain stands still all start from the same state, so ``batch`` of them can be evaluated at once
+and then examined in order: the chain is the same one, move for move, whatever the batch size or
+the executor.
 
 Constraints come back from the objective as extra columns ``[f, c1, ..., cm]`` with ``c <= 0``
 feasible; the chain minimizes ``f + penalty * sum(max(c, 0))``, and the best point reported is
@@ -23,7 +18,6 @@ the best feasible one visited whenever there is one.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -66,20 +60,15 @@ class _Choose:
         return self.fun(self.pick(idx), *args)
 
 
-def _penalized(values: Any, penalty: float) -> tuple[list[float], list[float], list[float]]:
-    """Penalized objective, objective and summed constraint violation of each row.
-
-    On Python floats: for the few rows of a batch that is several times faster than numpy's
-    calls, and ``-inf + inf`` gives nan without a warning to silence.
-    """
+def _penalized(values: np.ndarray, penalty: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Penalized objective, objective and summed constraint violation of each row."""
     v = np.asarray(values, dtype=float)
     if v.ndim == 1:
-        f = v.tolist()
-        return f, f, [0.0] * len(f)
-    rows = v.tolist()
-    f = [r[0] for r in rows]
-    violation = [sum([max(c, 0.0) for c in r[1:]], 0.0) for r in rows]  # max(nan, 0.0) is nan
-    return [a + penalty * b for a, b in zip(f, violation, strict=True)], f, violation
+        return v, v, np.zeros(v.shape)
+    f = v[:, 0]
+    violation = np.sum(np.maximum(v[:, 1:], 0.0), axis=1)
+    with np.errstate(invalid="ignore"):
+        return f + penalty * violation, f, violation
 
 
 def _better(cost: float, violation: float, best_cost: float, best_violation: float) -> bool:
@@ -89,31 +78,14 @@ def _better(cost: float, violation: float, best_cost: float, best_violation: flo
     return cost < best_cost
 
 
-class _Draws:
-    """The random draws of a run of moves, made at once by one generator.
-
-    Move j changes variable ``var[j]`` (one of ``movable``) to choice ``pick[j]`` of its
-    ``sizes - 1`` other choices, and is tested against the uniform number ``u[j]``.
-    """
-
-    def __init__(self, sizes: np.ndarray, movable: np.ndarray, key: list[int], n: int) -> None:
-        rng = np.random.default_rng(key)
-        var = movable[rng.integers(movable.size, size=n)]
-        pick = rng.integers(0, sizes[var] - 1)
-        u = rng.random(n)
-        # Python lists: a move reads single elements, which are cheaper from a list
-        self.var: list[int] = var.tolist()
-        self.pick: list[int] = pick.tolist()
-        self.u: list[float] = u.tolist()
-
-    def proposals(self, state: np.ndarray, start: int, stop: int) -> np.ndarray:
-        """Moves ``start`` to ``stop - 1``, each one from ``state``, as rows of index vectors."""
-        X = np.empty((stop - start, state.size))
-        X[:] = state
-        for row, j in enumerate(range(start, stop)):  # a batch is a few moves: no numpy calls
-            i, r = self.var[j], self.pick[j]
-            X[row, i] = r if r < state[i] else r + 1
-        return X
+def _move(state: np.ndarray, sizes: np.ndarray, movable: np.ndarray, seed: int, t: int, stream=0):
+    """Proposal and uniform draw of move ``t`` from ``state`` (stream 1: calibration moves)."""
+    rng = np.random.default_rng([seed, stream, t])
+    i = int(movable[rng.integers(movable.size)])
+    r = int(rng.integers(sizes[i] - 1))
+    new = state.copy()
+    new[i] = r if r < state[i] else r + 1
+    return new, float(rng.random())
 
 
 def _anneal(x0: np.ndarray, sizes: np.ndarray, seed: int, o: dict[str, Any]):
@@ -130,31 +102,33 @@ def _anneal(x0: np.ndarray, sizes: np.ndarray, seed: int, o: dict[str, Any]):
         return Outcome(best, best_f, None, 0, "nothing to choose: every variable has one choice")
     T = o["T0"]
     if T is None:  # calibrate: uphill moves from the start accepted with probability 0.8
-        n_trial = int(o["calibration"])
-        trial = _Draws(sizes, movable, [seed, 1, 0], n_trial).proposals(state, 0, n_trial)
-        c_trial = np.array(_penalized((yield Ask(trial)), penalty)[0])
+        trial = [
+            _move(state, sizes, movable, seed, j, stream=1)[0] for j in range(o["calibration"])
+        ]
+        c_trial = _penalized((yield Ask(np.array(trial))), penalty)[0]
         rise = c_trial[np.isfinite(c_trial)] - cost
         rise = rise[rise > 0]
         T = float(np.mean(rise) / -np.log(0.8)) if rise.size else max(abs(cost), 1.0) * 0.1
     T = float(T)
     per_stage = int(o["steps_per_temp"] or 10 * movable.size)
     batch = max(1, int(o["batch"]))
+    t = 0
     stale = 0
-    for stage in range(1, int(o["maxiter"]) + 1):
+    for _stage in range(1, int(o["maxiter"]) + 1):
         improved = False
-        draws = _Draws(sizes, movable, [seed, 0, stage], per_stage)
-        t = 0  # move within the stage
-        while t < per_stage:
-            m = min(batch, per_stage - t)
-            X = draws.proposals(state, t, t + m)
+        end = t + per_stage
+        while t < end:
+            m = min(batch, end - t)
+            moves = [_move(state, sizes, movable, seed, t + j) for j in range(m)]
+            X = np.array([mv[0] for mv in moves], dtype=float)
             c_new, f_new, v_new = _penalized((yield Ask(X)), penalty)
-            for j, c in enumerate(c_new):
-                delta = c - cost
-                if delta <= 0 or (math.isfinite(delta) and draws.u[t + j] < math.exp(-delta / T)):
-                    state, cost = X[j].copy(), c
+            for j, (proposal, u) in enumerate(moves):
+                delta = c_new[j] - cost
+                if delta <= 0 or (np.isfinite(delta) and u < np.exp(-delta / T)):
+                    state, cost = proposal.astype(float), float(c_new[j])
                     if _better(cost, v_new[j], best_cost, best_violation):
                         best, best_cost, improved = state.copy(), cost, True
-                        best_f, best_violation = f_new[j], v_new[j]
+                        best_f, best_violation = float(f_new[j]), float(v_new[j])
                         yield Incumbent(best, best_f)
                     t += j + 1
                     break
