@@ -13,7 +13,8 @@ the number of solver runs one after the other on the critical path when every po
 has its own processor (the paper's setting of 2n processors). For the sequential QNMDIF every
 evaluation is a round.
 
-This module also draws the figures of a single design run (``aerolab airfoil design``).
+`run_design` is one design run from command-line style inputs (``aerolab airfoil design``); the
+figures and run directories are drawn by `aerolab.report.airfoil`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from aerolab.airfoil import naca
 from aerolab.airfoil.inverse import DesignResult, TargetCp, design
 from aerolab.airfoil.parameterization import CST
 from aerolab.errors import InputError
+from aerolab.report.airfoil import convergence_figure, cp_figure, shapes_figure
 
 GOAL = 1e-3
 
@@ -53,78 +55,7 @@ def rms_against(target: TargetCp, airfoil, xs: np.ndarray) -> float:
     return float(np.sqrt(0.5 * (np.mean(du**2) + np.mean(dl**2))))
 
 
-# ----------------------------------------------------------------------------- figures
-def cp_figure(runs: dict[str, DesignResult]):
-    """Target Cp against the achieved Cp of each run, at the stations (-Cp up)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    first = next(iter(runs.values()))
-    tu, tl = first.target.at(first.xs)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    ax.plot(first.xs, -tu, "k-", lw=2.5, alpha=0.35, label="target, upper")
-    ax.plot(first.xs, -tl, "k--", lw=2.5, alpha=0.35, label="target, lower")
-    for label, run in runs.items():
-        line = ax.plot(run.xs, -run.cp_upper, ".-", ms=3, label=f"{label}, upper")[0]
-        ax.plot(run.xs, -run.cp_lower, ".--", ms=3, color=line.get_color(), label=f"{label}, lower")
-    ax.set_xlabel("x / c")
-    ax.set_ylabel("-Cp")
-    ax.set_title(f"Cp at alpha = {first.target.alpha_deg:g} deg")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def shapes_figure(runs: dict[str, DesignResult], target_shape=None):
-    """Start, designed and (when known) target contours."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    first = next(iter(runs.values()))
-    fig, ax = plt.subplots(figsize=(8, 3.2))
-    ax.plot(first.start.x, first.start.y, color="0.6", lw=1, label=f"start: {first.start.name}")
-    if target_shape is not None:
-        ax.plot(target_shape.x, target_shape.y, "k-", lw=2.5, alpha=0.35, label="target shape")
-    for label, run in runs.items():
-        ax.plot(run.airfoil.x, run.airfoil.y, lw=1, label=f"designed: {label}")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x / c")
-    ax.set_ylabel("y / c")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
-    return fig
-
-
-def convergence_figure(runs: dict[str, DesignResult]):
-    """rms Cp difference against evaluations and against wall time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax_n, ax_t) = plt.subplots(1, 2, figsize=(10, 4))
-    for label, run in runs.items():
-        wall = np.concatenate([[0.0], np.cumsum([r.wall_time for r in run.result.history])])
-        rms = np.maximum(run.history_rms, 1e-300)
-        ax_n.semilogy(run.history_evaluations, rms, marker=".", label=label)
-        ax_t.semilogy(wall, rms, marker=".", label=label)
-    for ax in (ax_n, ax_t):
-        ax.axhline(GOAL, color="0.5", lw=0.8, ls=":")
-        ax.set_ylabel("rms Cp difference")
-        ax.grid(True, which="both", alpha=0.3)
-    ax_n.set_xlabel("evaluations")
-    ax_t.set_xlabel("optimizer wall time [s]")
-    ax_n.legend()
-    fig.tight_layout()
-    return fig
-
-
+# ----------------------------------------------------------------------------- one design
 def write_design(run: DesignResult, out: str | Path, summary: dict[str, Any]) -> Path:
     """Run directory of one design: ``designed.dat``, ``cp.png``, ``shapes.png``,
     ``convergence.png``, ``result.json`` (``summary`` plus the run's arrays), ``report.html``."""
@@ -146,11 +77,97 @@ def write_design(run: DesignResult, out: str | Path, summary: dict[str, Any]) ->
         [
             Figure("cp.png", "Target and achieved Cp", cp_figure(runs)),
             Figure("shapes.png", "Start and designed shapes", shapes_figure(runs)),
-            Figure("convergence.png", "rms Cp difference", convergence_figure(runs)),
+            Figure("convergence.png", "rms Cp difference", convergence_figure(runs, GOAL)),
         ],
         notes=f"Designed coordinates: designed.dat. {run.params} parameterization, "
         f"{run.solver} solver, alpha {run.target.alpha_deg:g} deg, Mach {run.target.mach:g}.",
     )
+
+
+def _target(target: str | None, target_airfoil: str | None, alpha: float, mach: float, panels):
+    from aerolab.airfoil import Airfoil
+    from aerolab.airfoil.naca import parse
+    from aerolab.studies.airfoil_analysis import load_airfoil
+
+    if target_airfoil:
+        shape = Airfoil.from_file(target_airfoil).repanel(panels)
+        return TargetCp.from_airfoil(shape, alpha, mach)
+    if Path(target).is_file():
+        return TargetCp.from_file(target, alpha, mach)
+    try:
+        parse(target)
+    except InputError:
+        raise InputError(
+            f"--target {target!r} is neither a Cp file nor a NACA designation"
+        ) from None
+    return TargetCp.from_airfoil(load_airfoil(target, panels), alpha, mach)
+
+
+def run_design(
+    start: str,
+    target: str | None,
+    alpha_deg: float,
+    out: str | Path,
+    *,
+    target_airfoil: str | None = None,
+    mach: float = 0.0,
+    panels: int = 160,
+    solver: str = "panel",
+    maxfev: int = 800,
+    quiet: bool = False,
+    **options: Any,
+) -> tuple[DesignResult, dict[str, Any], Path]:
+    """One inverse design (``aerolab airfoil design``) and its run directory ``out``.
+
+    ``start`` is a NACA designation or an airfoil file; the target is the Cp of ``target`` (a
+    NACA designation or a Cp file) or of the airfoil file ``target_airfoil`` at ``alpha_deg``.
+    ``options`` go to `aerolab.airfoil.inverse.design` (``params``, ``method``, ``executor``,
+    ``journal``, ``min_thickness``, ``closed_te``, ``precondition``, ``rms_goal``). Returns the
+    result, the summary (the ``--json`` keys) and the report path.
+    """
+    from aerolab.studies.airfoil_analysis import check_finite, load_airfoil, require_xfoil
+
+    check_finite("--alpha", alpha_deg)
+    check_finite("--mach", mach)
+    if maxfev < 1:
+        raise InputError(f"--maxfev must be positive, got {maxfev}")
+    executor = options.get("executor")
+    if isinstance(executor, int) and executor < 1:
+        raise InputError(f"--workers must be at least 1, got {executor}")
+    if isinstance(executor, str) and not executor.startswith("tcp://"):
+        raise InputError(f"--executor must be a Dask address tcp://HOST:PORT, got {executor}")
+    first = load_airfoil(start, panels)
+    goal = _target(target, target_airfoil, alpha_deg, mach, panels)
+    if solver == "xfoil":
+        require_xfoil()
+    run = design(
+        goal,
+        first,
+        solver=solver,
+        options={"maxfev": maxfev},
+        n_panels=panels,
+        quiet=quiet,
+        **options,
+    )
+    summary = {
+        "rms_dcp": run.rms_dcp,
+        "rms_dcp_start": run.rms_dcp_start,
+        "evaluations": run.evaluations,
+        "iterations": int(run.result.nit),
+        "wall_time": run.wall_time,
+        "method": run.method,
+        "params": run.params,
+        "solver": run.solver,
+        "alpha_deg": alpha_deg,
+        "mach": mach,
+        "start": first.name,
+        "target": goal.name,
+        "message": run.result.message,
+        "te_gap": run.airfoil.te_gap,
+        "max_thickness": run.airfoil.max_thickness,
+        "designed": str(Path(out) / "designed.dat"),
+    }
+    return run, summary, write_design(run, out, summary)
 
 
 # ----------------------------------------------------------------------------- the study
@@ -284,7 +301,7 @@ def write(study: StudyResult, out: str | Path) -> Path:
             Figure(
                 "convergence.png",
                 "rms Cp difference against evaluations and wall time",
-                convergence_figure(study.runs),
+                convergence_figure(study.runs, GOAL),
             ),
         ],
         notes=notes,
