@@ -19,6 +19,14 @@ from aerolab.errors import InputError
 DOMAINS = ("demo", "laminate", "sysid", "airfoil", "rotor")
 
 
+def add_domain(subparsers, name: str, help: str, description: str):
+    """Add the parser of the domain ``name``; returns its subcommands' ``subparsers``. Without a
+    subcommand, ``aerolab NAME`` prints the domain's help."""
+    p = subparsers.add_parser(name, help=help, description=description)
+    p.set_defaults(func=lambda args: p.print_help() or 0)
+    return p.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="aerolab",

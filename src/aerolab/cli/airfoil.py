@@ -18,18 +18,18 @@ from __future__ import annotations
 import argparse
 import json
 
+from aerolab.cli import add_domain
 from aerolab.errors import InputError
 from aerolab.report.rundir import json_safe, text_table
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser(
+    sub = add_domain(
+        subparsers,
         "airfoil",
         help="airfoil analysis (panel method, XFOIL) and inverse design to a target Cp",
         description="Airfoil analysis and inverse design.",
     )
-    sub = p.add_subparsers(dest="airfoil_command", metavar="SUBCOMMAND")
-    p.set_defaults(func=lambda args: _help(p))
 
     a = sub.add_parser(
         "analyze",
@@ -116,11 +116,6 @@ def register(subparsers) -> None:
     s.add_argument("--out", default=None, metavar="DIR", help="run directory")
     s.add_argument("--json", action="store_true", help="print the table as JSON")
     s.set_defaults(func=study_main)
-
-
-def _help(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 0
 
 
 def analyze_main(args: argparse.Namespace) -> int:

@@ -19,6 +19,8 @@ import argparse
 import json
 from typing import Any
 
+from aerolab.cli import add_domain
+
 # EXAMPLE_CONFIG and problem_from_config moved to aerolab.composites.config; the old names stay
 # importable from here.
 from aerolab.composites.config import EXAMPLE_CONFIG as _EXAMPLE_CONFIG
@@ -30,14 +32,13 @@ _WALLS = ("top", "bottom", "left", "right")
 
 def register(subparsers: Any) -> None:
     """Add ``laminate`` and its subcommands to the ``aerolab`` parser."""
-    p = subparsers.add_parser(
+    sub = add_domain(
+        subparsers,
         "laminate",
         help="laminate analysis, composite box beams, stacking-sequence optimization",
         description="Classical lamination theory, thin-walled composite box beams and "
         "stacking-sequence optimization by simulated annealing.",
     )
-    sub = p.add_subparsers(dest="laminate_command", metavar="SUBCOMMAND")
-    p.set_defaults(func=lambda args: _usage(p))
 
     a = sub.add_parser(
         "analyze",
@@ -87,11 +88,6 @@ def register(subparsers: Any) -> None:
     o.add_argument("--maxfev", type=int, default=None, help="overrides [anneal] maxfev")
     o.add_argument("--json", action="store_true", help="print result.json on stdout")
     o.set_defaults(func=optimize)
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 0
 
 
 def _material_args(p: argparse.ArgumentParser) -> None:

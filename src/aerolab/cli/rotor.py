@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from aerolab.cli import add_domain
 from aerolab.errors import InputError
 from aerolab.report.rundir import json_safe, text_table
 from aerolab.studies.rotor_analysis import CONDITION_NAMES
@@ -24,21 +25,15 @@ from aerolab.studies.rotor_analysis import CONDITION_NAMES
 
 def register(subparsers: Any) -> None:
     """Add ``rotor`` and its subcommands to the ``aerolab`` parser."""
-    p = subparsers.add_parser(
+    sub = add_domain(
+        subparsers,
         "rotor",
         help="proprotor aerodynamics (BEMT) and blade design",
         description="Blade-element momentum analysis of proprotors in hover, take-off and "
         "cruise (the XV-15 study of the proprotor paper), and the blade design problem.",
     )
-    sub = p.add_subparsers(dest="rotor_command", metavar="SUBCOMMAND")
-    p.set_defaults(func=lambda args: _usage(p))
     add_analyze(sub)
     add_optimize(sub)
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 0
 
 
 # -- analyze -------------------------------------------------------------------------------------

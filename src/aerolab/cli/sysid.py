@@ -27,19 +27,19 @@ import json
 import sys
 from typing import Any
 
+from aerolab.cli import add_domain
 from aerolab.errors import InputError
 
 
 def register(subparsers: Any) -> None:
     """Add ``sysid`` and its subcommands to the ``aerolab`` parser."""
-    p = subparsers.add_parser(
+    sub = add_domain(
+        subparsers,
         "sysid",
         help="output-error identification from flight data (stall, C-160 note)",
         description="Maximum-likelihood output-error identification of aircraft models from "
         "flight data; the stall-identification study.",
     )
-    sub = p.add_subparsers(dest="sysid_command", metavar="SUBCOMMAND")
-    p.set_defaults(func=lambda args: _usage(p))
 
     f = sub.add_parser(
         "fit",
@@ -112,11 +112,6 @@ def register(subparsers: Any) -> None:
 
     c = sub.add_parser("cases", help="list the built-in cases")
     c.set_defaults(func=cases)
-
-
-def _usage(parser: argparse.ArgumentParser) -> int:
-    parser.print_help()
-    return 0
 
 
 def _progress(info) -> None:
