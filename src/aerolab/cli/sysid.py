@@ -28,7 +28,6 @@ import sys
 from typing import Any
 
 from aerolab.cli import add_domain
-from aerolab.errors import InputError
 
 
 def register(subparsers: Any) -> None:
@@ -125,96 +124,41 @@ def _progress(info) -> None:
 
 def fit(args: argparse.Namespace) -> int:
     """``aerolab sysid fit``."""
-    from aerolab.flight.casefile import load_case
-    from aerolab.report.flight import estimate_figures
-    from aerolab.report.rundir import write_run_directory
+    from aerolab.studies import flight_case
 
-    case = load_case(args.case)
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be at least 1, got {args.workers}")
-    if args.max_iter is not None and args.max_iter < 1:
-        raise InputError(f"--max-iter must be at least 1, got {args.max_iter}")
-    data = case.load(args.data)
-    opts: dict[str, Any] = {"callback": _progress}
-    if args.method:
-        opts["method"] = args.method
-    if args.max_iter:
-        opts["max_iter"] = args.max_iter
-    if args.workers:
-        opts["executor"] = args.workers
-    estimator = case.estimator(**opts)
-    print(
-        f"aerolab sysid fit {case.name}: {len(data)} manoeuvre(s), {data.n_samples} samples",
-        file=sys.stderr,
-        flush=True,
-    )
-    est = estimator.fit(data)
-    result = est.to_dict()
-    result["case"] = case.name
-    headers, rows = est.table()
-    write_run_directory(
+    case, est, result = flight_case.fit(
+        args.case,
         args.out,
-        f"aerolab sysid fit: {case.name}",
-        result,
-        headers,
-        rows,
-        estimate_figures(est),
-        notes=f"{case.description}. {est.message}; det R = "
-        f"{est.det_r:.6g} after {est.nit} iterations ({est.wall_time:.2f} s).",
+        args.data,
+        args.method,
+        args.workers,
+        args.max_iter,
+        callback=_progress,
+        log=lambda line: print(line, file=sys.stderr, flush=True),
     )
     if args.json:
         print(json.dumps(result))
-    else:
-        print(
-            f"{case.name}: {'converged' if est.converged else 'NOT converged'} "
-            f"({est.message}) in {est.nit} iterations, {est.wall_time:.2f} s; "
-            f"det R = {est.det_r:.6g}"
-        )
-        for n, v, sd, r in rows:
-            print(f"  {n:>18s} = {v: .6g}  (std {sd:.3g}, {r:.3g} %)")
-        for a, b, r in est.high_correlations:
-            print(f"  correlation {a}-{b}: {r:+.3f}")
-        print(f"run directory: {args.out}")
+        return 0
+    print(
+        f"{case.name}: {'converged' if est.converged else 'NOT converged'} "
+        f"({est.message}) in {est.nit} iterations, {est.wall_time:.2f} s; "
+        f"det R = {est.det_r:.6g}"
+    )
+    for n, v, sd, r in est.table()[1]:
+        print(f"  {n:>18s} = {v: .6g}  (std {sd:.3g}, {r:.3g} %)")
+    for a, b, r in est.high_correlations:
+        print(f"  correlation {a}-{b}: {r:+.3f}")
+    print(f"run directory: {args.out}")
     return 0
-
-
-def _assignments(items: list[str]) -> dict[str, float]:
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise InputError(f"--set {item!r}: expected NAME=VALUE")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise InputError(f"--set {item!r}: {value!r} is not a number") from None
-    return out
 
 
 def simulate(args: argparse.Namespace) -> int:
     """``aerolab sysid simulate``."""
-    from aerolab.flight.casefile import load_case
-    from aerolab.flight.cases import simulate_case
-    from aerolab.flight.readers import write_csv
+    from aerolab.studies import flight_case
 
-    case = load_case(args.case)
-    params = case.parameters
-    for name, value in _assignments(args.set).items():
-        if name not in params:
-            raise InputError(f"--set {name}: unknown parameter; known: {', '.join(params)}")
-        p = params[name]
-        if not p.lower <= value <= p.upper:
-            raise InputError(
-                f"--set {name}={value:g}: outside the bounds [{p.lower:g}, {p.upper:g}]"
-            )
-        params = params.set(name, value=value)
-    if not str(args.out).lower().endswith(".csv"):
-        raise InputError(f"--out {args.out}: the output must be a .csv file")
-    data = None if (case.simulated and args.data is None) else case.load(args.data)
-    sim = simulate_case(case, data, params, noise_scale=args.noise_scale, seed=args.seed)
-    names = [*case.model.inputs, *case.model.outputs]
-    names += [n for n in ("x_left", "x_right") if n in sim[0].channels]
-    write_csv(args.out, sim, names)
+    sim, names = flight_case.simulate(
+        args.case, args.out, args.set, args.data, args.noise_scale, args.seed
+    )
     print(
         f"wrote {args.out}: {len(sim)} manoeuvre(s), {sim.n_samples} samples, channels "
         + ", ".join(names),

@@ -4,6 +4,7 @@ time histories, separation points, the cost history."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -134,3 +135,21 @@ def estimate_figures(est, prefix: str = "fit") -> list:
         )
     )
     return figs
+
+
+def write_fit(out, case, est, result: dict) -> Path:
+    """Run directory of one fit (``aerolab sysid fit``): ``result.json`` (``result``), the
+    parameter table, the time-history and cost plots and ``report.html``."""
+    from aerolab.report.rundir import write_run_directory
+
+    headers, rows = est.table()
+    return write_run_directory(
+        out,
+        f"aerolab sysid fit: {case.name}",
+        result,
+        headers,
+        rows,
+        estimate_figures(est),
+        notes=f"{case.description}. {est.message}; det R = "
+        f"{est.det_r:.6g} after {est.nit} iterations ({est.wall_time:.2f} s).",
+    )

@@ -1,0 +1,103 @@
+"""One identification case of ``aerolab sysid`` on its own: the output-error fit of a built-in
+case or a TOML case file with its run directory (`fit`), and the case's model simulated with
+measurement noise to a CSV file (`simulate`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from aerolab.errors import InputError
+
+
+def fit(
+    case: str,
+    out: str | Path,
+    data: str | None = None,
+    method: str | None = None,
+    workers: int | None = None,
+    max_iter: int | None = None,
+    callback: Callable | None = None,
+    log: Callable[[str], None] | None = None,
+):
+    """Fit ``case`` (a built-in name or a TOML file) to its data (``data``: a folder or a file)
+    and write the run directory ``out``; returns ``(case, estimate, result)`` where ``result`` is
+    the ``result.json`` dict."""
+    from aerolab.flight.casefile import load_case
+    from aerolab.report.flight import write_fit
+
+    spec = load_case(case)
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    if max_iter is not None and max_iter < 1:
+        raise InputError(f"--max-iter must be at least 1, got {max_iter}")
+    measured = spec.load(data)
+    opts: dict[str, Any] = {"callback": callback}
+    if method:
+        opts["method"] = method
+    if max_iter:
+        opts["max_iter"] = max_iter
+    if workers:
+        opts["executor"] = workers
+    estimator = spec.estimator(**opts)
+    if log is not None:
+        log(
+            f"aerolab sysid fit {spec.name}: {len(measured)} manoeuvre(s), "
+            f"{measured.n_samples} samples"
+        )
+    est = estimator.fit(measured)
+    result = est.to_dict()
+    result["case"] = spec.name
+    write_fit(out, spec, est, result)
+    return spec, est, result
+
+
+def parse_assignments(items: Sequence[str]) -> dict[str, float]:
+    """``NAME=VALUE`` strings (``--set``) as a dict of floats."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--set {item!r}: expected NAME=VALUE")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--set {item!r}: {value!r} is not a number") from None
+    return out
+
+
+def simulate(
+    case: str,
+    out: str | Path,
+    assignments: Sequence[str] = (),
+    data: str | None = None,
+    noise_scale: float = 1.0,
+    seed: int = 0,
+) -> tuple[Any, list[str]]:
+    """Simulate ``case`` with its start values (changed by the ``NAME=VALUE`` ``assignments``)
+    and noise to the CSV file ``out``; returns the simulated `FlightData` and the channels
+    written."""
+    from aerolab.flight.casefile import load_case
+    from aerolab.flight.cases import simulate_case
+    from aerolab.flight.readers import write_csv
+
+    spec = load_case(case)
+    params = spec.parameters
+    for name, value in parse_assignments(assignments).items():
+        if name not in params:
+            raise InputError(f"--set {name}: unknown parameter; known: {', '.join(params)}")
+        p = params[name]
+        if not p.lower <= value <= p.upper:
+            raise InputError(
+                f"--set {name}={value:g}: outside the bounds [{p.lower:g}, {p.upper:g}]"
+            )
+        params = params.set(name, value=value)
+    if not str(out).lower().endswith(".csv"):
+        raise InputError(f"--out {out}: the output must be a .csv file")
+    measured = None if (spec.simulated and data is None) else spec.load(data)
+    sim = simulate_case(spec, measured, params, noise_scale=noise_scale, seed=seed)
+    names = [*spec.model.inputs, *spec.model.outputs]
+    names += [n for n in ("x_left", "x_right") if n in sim[0].channels]
+    write_csv(out, sim, names)
+    return sim, names
