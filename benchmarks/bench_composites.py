@@ -31,9 +31,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, table, write_section  # noqa: E402
 
-from aerolab.cli.laminate import _EXAMPLE_CONFIG, problem_from_config  # noqa: E402
 from aerolab.composites.beam import solve_cantilever  # noqa: E402
 from aerolab.composites.boxbeam import WALLS, BoxSection  # noqa: E402
+from aerolab.composites.config import EXAMPLE_CONFIG, problem_from_config  # noqa: E402
 from aerolab.composites.laminate import Laminate  # noqa: E402
 from aerolab.composites.materials import PlyMaterial  # noqa: E402
 from aerolab.composites.stacking import (  # noqa: E402
@@ -45,8 +45,19 @@ from aerolab.optimize import anneal, ks  # noqa: E402
 
 # Graphite/epoxy of Le Riche & Haftka (1993): E1 = 18.5, E2 = 1.89, G12 = 0.93 Msi, nu12 = 0.3,
 # 0.005 in plies (strengths are not used by the buckling problem).
-LRH = PlyMaterial(E1=127.59e9, E2=13.03e9, G12=6.41e9, nu12=0.3, thickness=0.127e-3,
-                  Xt=1e9, Xc=1e9, Yt=5e7, Yc=2e8, S=7e7, name="Le Riche-Haftka gr/ep")
+LRH = PlyMaterial(
+    E1=127.59e9,
+    E2=13.03e9,
+    G12=6.41e9,
+    nu12=0.3,
+    thickness=0.127e-3,
+    Xt=1e9,
+    Xc=1e9,
+    Yt=5e7,
+    Yc=2e8,
+    S=7e7,
+    name="Le Riche-Haftka gr/ep",
+)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -62,16 +73,28 @@ def scalar_objective(prob, values) -> np.ndarray:
     n = prob.n_stations
     widths = np.broadcast_to(np.asarray(prob.width, dtype=float), (n,))
     heights = np.broadcast_to(np.asarray(prob.height, dtype=float), (n,))
-    sections = [BoxSection.uniform(b, h, hl, vl, prob.configuration)
-                for b, h in zip(widths, heights, strict=True)]
+    sections = [
+        BoxSection.uniform(b, h, hl, vl, prob.configuration)
+        for b, h in zip(widths, heights, strict=True)
+    ]
     k = np.array([s.stiffness.K for s in sections])
-    res = solve_cantilever(prob.stations, k, p_axial=prob.p_axial, p_flap=prob.p_flap,
-                           p_lag=prob.p_lag, m_twist=prob.m_twist, tip_force=prob.tip_force,
-                           tip_moment=prob.tip_moment)
+    res = solve_cantilever(
+        prob.stations,
+        k,
+        p_axial=prob.p_axial,
+        p_flap=prob.p_flap,
+        p_lag=prob.p_lag,
+        m_twist=prob.m_twist,
+        tip_force=prob.tip_force,
+        tip_moment=prob.tip_moment,
+    )
     ratio = dict.fromkeys(WALLS, np.inf)
     for i in prob.strength_stations:
-        mins = sections[i].stresses(res.forces[i], n_points=2,
-                                    f12_star=prob.f12_star).min_strength_ratio()
+        mins = (
+            sections[i]
+            .stresses(res.forces[i], n_points=2, f12_star=prob.f12_star)
+            .min_strength_ratio()
+        )
         ratio = {w: min(ratio[w], mins[w]) for w in WALLS}
     tip = res.tip
     disp = (abs(tip["w"]), abs(tip["v"]), abs(tip["phi"]))
@@ -97,10 +120,14 @@ def rate(fun, designs) -> float:
 
 
 def box_objective(n_calls: int, anneal_budget: int):
-    base = problem_from_config(tomllib.loads(_EXAMPLE_CONFIG))
+    base = problem_from_config(tomllib.loads(EXAMPLE_CONFIG))
     n = base.n_stations
-    tapered = replace(base, width=tuple(np.linspace(0.20, 0.12, n)),
-                      height=tuple(np.linspace(0.06, 0.03, n)), normalization=None)
+    tapered = replace(
+        base,
+        width=tuple(np.linspace(0.20, 0.12, n)),
+        height=tuple(np.linspace(0.06, 0.03, n)),
+        normalization=None,
+    )
     rng = np.random.default_rng(0)
     rows = []
     for label, prob in (("uniform box", base), ("tapered box", tapered)):
@@ -115,15 +142,25 @@ def box_objective(n_calls: int, anneal_budget: int):
         rows.append([label, n, fast, engine, slow, fast / slow])
     blade = blade_problem()
     if blade is not None:
-        designs = [tuple(c[rng.integers(len(c))] for c in blade.choices)
-                   for _ in range(max(5, n_calls // 5))]
+        designs = [
+            tuple(c[rng.integers(len(c))] for c in blade.choices)
+            for _ in range(max(5, n_calls // 5))
+        ]
         fast = rate(blade, designs)
         budget = max(40, anneal_budget // 5)
         start = time.perf_counter()
         res = anneal(blade, blade.choices, x0=blade.x0, seed=1, maxfev=budget, quiet=True)
         engine = res.nfev / (time.perf_counter() - start)
-        rows.append(["XV-15 blade, 3 BEMT points (aerolab.rotor.structure)", blade.n_stations,
-                     fast, engine, "-", "-"])
+        rows.append(
+            [
+                "XV-15 blade, 3 BEMT points (aerolab.rotor.structure)",
+                blade.n_stations,
+                fast,
+                engine,
+                "-",
+                "-",
+            ]
+        )
     return rows
 
 
@@ -192,23 +229,35 @@ def plate(seeds: int, budgets: list[int], options: dict):
     for seed in range(seeds):
         rec = Recorder(pb)
         t0 = time.perf_counter()
-        res = anneal(rec, pb.choices, seed=seed, maxfev=top, vectorized=True, quiet=True,
-                     options=options)
+        res = anneal(
+            rec, pb.choices, seed=seed, maxfev=top, vectorized=True, quiet=True, options=options
+        )
         sa_time += time.perf_counter() - t0
         sa_nfev += res.nfev
         sa_first.append(first_success(np.array(rec.log), threshold))
         rng = np.random.default_rng([seed, 99])
-        rs_first.append(first_success(pb.evaluate_batch(rng.integers(0, p, (top, pb.n_pairs))),
-                                      threshold))
+        rs_first.append(
+            first_success(pb.evaluate_batch(rng.integers(0, p, (top, pb.n_pairs))), threshold)
+        )
     rows = []
     for b in budgets:
         sa = sum(f is not None and f <= b for f in sa_first) / seeds
         rs = sum(f is not None and f <= b for f in rs_first) / seeds
         rows.append([b, sa, rs, 1.0 - (1.0 - frac) ** b])
     angles = np.array(pb.pairs)[best_idx].ravel()
-    return {"best": best, "lambda": -best * pb.scale, "layup": angles, "feasible": feasible,
-            "good": good, "total": total, "t_enum": t_enum, "rows": rows,
-            "sa_first": sa_first, "rs_first": rs_first, "eval_rate": sa_nfev / sa_time}
+    return {
+        "best": best,
+        "lambda": -best * pb.scale,
+        "layup": angles,
+        "feasible": feasible,
+        "good": good,
+        "total": total,
+        "t_enum": t_enum,
+        "rows": rows,
+        "sa_first": sa_first,
+        "rs_first": rs_first,
+        "eval_rate": sa_nfev / sa_time,
+    }
 
 
 def main() -> None:
@@ -222,8 +271,10 @@ def main() -> None:
 
     box_rows = box_objective(n_calls, budget_sa)
     for r in box_rows:
-        print(f"{r[0]}: {r[2]:.1f} evaluations/s direct, {r[3]:.1f} through anneal, "
-              f"scalar path {r[4]}, ratio {r[5]}")
+        print(
+            f"{r[0]}: {r[2]:.1f} evaluations/s direct, {r[3]:.1f} through anneal, "
+            f"scalar path {r[4]}, ratio {r[5]}"
+        )
     pl = plate(seeds, budgets, options)
     for r in pl["rows"]:
         print(f"budget {r[0]}: annealing {r[1]:.2f}, random {r[2]:.2f} (exact {r[3]:.3f})")
@@ -248,8 +299,17 @@ def main() -> None:
         "trimmed hover, take-off and cruise BEMT loads, 25 stations, Tsai-Wu at every "
         "station, centrifugal stiffening), when `../shared/rotor_data` is present.",
         "",
-        table(["box", "stations", "evaluations/s direct", "evaluations/s through anneal",
-               "evaluations/s scalar path", "ratio"], box_rows),
+        table(
+            [
+                "box",
+                "stations",
+                "evaluations/s direct",
+                "evaluations/s through anneal",
+                "evaluations/s scalar path",
+                "ratio",
+            ],
+            box_rows,
+        ),
         "### 2. Annealing against random search: 12-pair laminated-plate buckling",
         "",
         "Le Riche & Haftka (1993) type: simply supported 20 x 5 in plate, Nx = 1, Ny = 0.5, "
@@ -266,10 +326,18 @@ def main() -> None:
         "seeds, and its exact expectation is 1 - (1 - p)^budget with p the fraction of "
         "successful designs.",
         "",
-        table(["evaluations", "annealing success rate", "random search success rate",
-               "random search, exact expectation"], pl["rows"]),
+        table(
+            [
+                "evaluations",
+                "annealing success rate",
+                "random search success rate",
+                "random search, exact expectation",
+            ],
+            pl["rows"],
+        ),
         "Evaluations to the first success, annealing, per seed: "
-        + ", ".join("-" if f is None else str(f) for f in pl["sa_first"]) + ".",
+        + ", ".join("-" if f is None else str(f) for f in pl["sa_first"])
+        + ".",
     ]
     write_section("composites", "\n".join(md))
     print("wrote the composites section of docs/benchmarks.md")

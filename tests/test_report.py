@@ -29,9 +29,6 @@ def test_plots_live_in_report_not_in_the_physics_packages():
 
 
 def test_laminate_problem_file_reader_in_composites():
-    from aerolab.cli import laminate
     from aerolab.composites.config import EXAMPLE_CONFIG, problem_from_config
 
-    assert laminate.problem_from_config is problem_from_config
-    assert laminate._EXAMPLE_CONFIG is EXAMPLE_CONFIG
     assert problem_from_config(tomllib.loads(EXAMPLE_CONFIG)).space.n_pairs == 6

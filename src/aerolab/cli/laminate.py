@@ -20,11 +20,7 @@ import json
 from typing import Any
 
 from aerolab.cli import add_domain
-
-# EXAMPLE_CONFIG and problem_from_config moved to aerolab.composites.config; the old names stay
-# importable from here.
-from aerolab.composites.config import EXAMPLE_CONFIG as _EXAMPLE_CONFIG
-from aerolab.composites.config import problem_from_config  # noqa: F401
+from aerolab.composites.config import EXAMPLE_CONFIG
 from aerolab.errors import InputError
 
 _WALLS = ("top", "bottom", "left", "right")
@@ -79,7 +75,7 @@ def register(subparsers: Any) -> None:
         description="Choose the horizontal- and vertical-wall stacking sequences "
         "of a cantilever box beam to minimize a K-S function of its normalized "
         "tip displacements under Tsai-Wu strength constraints. "
-        "An example CONFIG:\n\n" + _EXAMPLE_CONFIG,
+        "An example CONFIG:\n\n" + EXAMPLE_CONFIG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     o.add_argument("config", help="TOML problem description")
