@@ -39,8 +39,9 @@ def best_time(fun: Callable[[], object], repeat: int) -> float:
     return min(times)
 
 
-def reference_thrust(rotor: Rotor, coll: float, omega: float, v: float, rho: float,
-                     a: float) -> float:
+def reference_thrust(
+    rotor: Rotor, coll: float, omega: float, v: float, rho: float, a: float
+) -> float:
     """Thrust from the BEMT equations written out for one element at a time (scalar code,
     SciPy's brentq on the first bracket with a sign change in Ning's order): the textbook way,
     and an independent re-implementation of the residual in ``aerolab.rotor.bemt``."""
@@ -58,8 +59,19 @@ def reference_thrust(rotor: Rotor, coll: float, omega: float, v: float, rho: flo
         sigma = B * c / (2 * np.pi * r)
         snel = min(3.0 * (c / r) ** 2, 1.0)
 
-        def parts(phi, r=r, c=c, theta=theta, tc=tc, vy=vy, sigma=sigma, snel=snel, x=x,
-                  slope=slope, a0=a0):
+        def parts(
+            phi,
+            r=r,
+            c=c,
+            theta=theta,
+            tc=tc,
+            vy=vy,
+            sigma=sigma,
+            snel=snel,
+            x=x,
+            slope=slope,
+            a0=a0,
+        ):
             s, co = np.sin(phi), np.cos(phi)
             sa = max(abs(s), 1e-12)
             f = 2 / np.pi * np.arccos(np.exp(-B * (R - r) / (2 * r * sa)))
@@ -107,11 +119,27 @@ def bemt_per_condition(quick: bool) -> str:
         ref_t = reference_thrust(rotor, *args)
         ref = time.perf_counter() - start
         thrust = float(rotor.analyze(*args).thrust[0])
-        rows.append([c.name, f"{tr.collective_deg[i]:.3f}", ours * 1e3, ref * 1e3, ref / ours,
-                     f"{abs(thrust - ref_t) / abs(thrust):.1e}"])
-    return ("### One BEMT evaluation per condition (XV-15, 40 elements)\n\n"
-            + table(["condition", "collective, deg", "aerolab batched, ms",
-                     "per-element brentq, ms", "ratio", "thrust difference"], rows))
+        rows.append(
+            [
+                c.name,
+                f"{tr.collective_deg[i]:.3f}",
+                ours * 1e3,
+                ref * 1e3,
+                ref / ours,
+                f"{abs(thrust - ref_t) / abs(thrust):.1e}",
+            ]
+        )
+    return "### One BEMT evaluation per condition (XV-15, 40 elements)\n\n" + table(
+        [
+            "condition",
+            "collective, deg",
+            "aerolab batched, ms",
+            "per-element brentq, ms",
+            "ratio",
+            "thrust difference",
+        ],
+        rows,
+    )
 
 
 def three_conditions(quick: bool) -> str:
@@ -123,19 +151,33 @@ def three_conditions(quick: bool) -> str:
     vx = np.array([c.v_axial for c in conds])
     atm = np.array([c.atmosphere for c in conds])
     t_trim = best_time(lambda: trim(rotor, conds), repeat)
-    t_batch = best_time(lambda: rotor.analyze(tr.collective_deg, om, vx, atm[:, 0], atm[:, 1]),
-                        repeat * 3)
-    t_each = best_time(lambda: [rotor.analyze(tr.collective_deg[i], om[i], vx[i], atm[i, 0],
-                                              atm[i, 1]) for i in range(3)], repeat * 3)
+    t_batch = best_time(
+        lambda: rotor.analyze(tr.collective_deg, om, vx, atm[:, 0], atm[:, 1]), repeat * 3
+    )
+    t_each = best_time(
+        lambda: [
+            rotor.analyze(tr.collective_deg[i], om[i], vx[i], atm[i, 0], atm[i, 1])
+            for i in range(3)
+        ],
+        repeat * 3,
+    )
     b = tr.bemt
-    rows = [["trim of all three (batched)", t_trim * 1e3, ""],
-            ["three points, one batched call", t_batch * 1e3, t_each / t_batch],
-            ["three points, one call each", t_each * 1e3, 1.0]]
-    perf = (f"Trimmed: hover FM {b.fm[0]:.4f} at {tr.collective_deg[0]:.2f} deg, take-off thrust "
-            f"{b.thrust[1]:.0f} N at {b.power[1] / 1e3:.0f} kW, cruise eta {b.eta[2]:.4f} at "
-            f"{tr.collective_deg[2]:.2f} deg.\n")
-    return ("### Three-condition analysis (hover, take-off, cruise)\n\n"
-            + table(["task", "time, ms", "speed-up vs one call each"], rows) + "\n" + perf)
+    rows = [
+        ["trim of all three (batched)", t_trim * 1e3, ""],
+        ["three points, one batched call", t_batch * 1e3, t_each / t_batch],
+        ["three points, one call each", t_each * 1e3, 1.0],
+    ]
+    perf = (
+        f"Trimmed: hover FM {b.fm[0]:.4f} at {tr.collective_deg[0]:.2f} deg, take-off thrust "
+        f"{b.thrust[1]:.0f} N at {b.power[1] / 1e3:.0f} kW, cruise eta {b.eta[2]:.4f} at "
+        f"{tr.collective_deg[2]:.2f} deg.\n"
+    )
+    return (
+        "### Three-condition analysis (hover, take-off, cruise)\n\n"
+        + table(["task", "time, ms", "speed-up vs one call each"], rows)
+        + "\n"
+        + perf
+    )
 
 
 #: Sections of the rotor benchmark, in order; each takes ``quick`` and returns Markdown.
@@ -151,10 +193,12 @@ def main(argv: list[str] | None = None) -> int:
         text = part(args.quick)
         print(text)
         parts.append(text)
-    header = (f"## Rotor (`benchmarks/bench_rotor.py`{' --quick' if args.quick else ''})\n\n"
-              f"Machine: {machine()} (shared with other jobs: best of several repeats). "
-              "The reference for the BEMT solver is the same residual solved element by "
-              "element with SciPy's brentq.\n")
+    header = (
+        f"## Rotor (`benchmarks/bench_rotor.py`{' --quick' if args.quick else ''})\n\n"
+        f"Machine: {machine()} (shared with other jobs: best of several repeats). "
+        "The reference for the BEMT solver is the same residual solved element by "
+        "element with SciPy's brentq.\n"
+    )
     write_section("rotor", header + "\n" + "\n".join(parts))
     return 0
 

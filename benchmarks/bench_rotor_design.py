@@ -39,11 +39,19 @@ def whole_study(cfg, workers: int):
     s = res.summary()
     ref, opt = s["reference"], s["optimum"]
     ml = res.design.multilevel
-    gains = (opt["hover"]["fm"] / ref["hover"]["fm"] - 1,
-             opt["cruise"]["eta"] / ref["cruise"]["eta"] - 1,
-             opt["takeoff"]["thrust_n"] / ref["takeoff"]["thrust_n"] - 1)
-    return [f"multilevel study, {workers} worker{'s' if workers > 1 else ''}", ml.nit, ml.nfev,
-            wall, res.design.optimum.fun, " / ".join(f"{g:+.2%}" for g in gains)], wall
+    gains = (
+        opt["hover"]["fm"] / ref["hover"]["fm"] - 1,
+        opt["cruise"]["eta"] / ref["cruise"]["eta"] - 1,
+        opt["takeoff"]["thrust_n"] / ref["takeoff"]["thrust_n"] - 1,
+    )
+    return [
+        f"multilevel study, {workers} worker{'s' if workers > 1 else ''}",
+        ml.nit,
+        ml.nfev,
+        wall,
+        res.design.optimum.fun,
+        " / ".join(f"{g:+.2%}" for g in gains),
+    ], wall
 
 
 def upper_level(cfg):
@@ -62,10 +70,14 @@ def upper_level(cfg):
         r2 = minimize(obj, x0, bounds=bounds, options=opts, executor=pool, quiet=True)
     rows.append(["PARQNM, 2 processes", r2.nit, r2.nfev, r2.wall_time, r2.fun])
     start = time.perf_counter()
-    s = scipy_minimize(obj, x0, method="L-BFGS-B", bounds=bounds,
-                       options={"maxiter": cfg.maxiter, "eps": cfg.fd_step})
-    rows.append(["SciPy L-BFGS-B serial", s.nit, s.nfev, time.perf_counter() - start,
-                 float(s.fun)])
+    s = scipy_minimize(
+        obj,
+        x0,
+        method="L-BFGS-B",
+        bounds=bounds,
+        options={"maxiter": cfg.maxiter, "eps": cfg.fd_step},
+    )
+    rows.append(["SciPy L-BFGS-B serial", s.nit, s.nfev, time.perf_counter() - start, float(s.fun)])
     base = rows[0][3]
     return [[*row, base / row[3]] for row in rows], obj(x0)
 
@@ -88,7 +100,8 @@ def main() -> None:
     goal = 60.0 if args.quick else 300.0
     best = min(wall1, wall2)
     md = [
-        "## Proprotor multilevel design" + (", --quick" if args.quick else "")
+        "## Proprotor multilevel design"
+        + (", --quick" if args.quick else "")
         + " (`benchmarks/bench_rotor_design.py`)",
         "",
         f"Machine: {machine()} (shared with other jobs while it ran); run "
@@ -98,13 +111,24 @@ def main() -> None:
         f"at most {cfg.max_cycles} cycles.",
         "",
         "### 1. The whole study (`aerolab rotor optimize"
-        + (" --quick" if args.quick else "") + "`)",
+        + (" --quick" if args.quick else "")
+        + "`)",
         "",
         "Gains are the optimum's hover FM / cruise efficiency / take-off thrust against the "
         "XV-15 reference; speed-up is the serial wall time over the row's.",
         "",
-        table(["run", "cycles", "evaluations", "wall time [s]", "final K-S",
-               "gains (hover / cruise / take-off)", "speed-up"], study_rows),
+        table(
+            [
+                "run",
+                "cycles",
+                "evaluations",
+                "wall time [s]",
+                "final K-S",
+                "gains (hover / cruise / take-off)",
+                "speed-up",
+            ],
+            study_rows,
+        ),
         f"Fastest: **{best:.1f} s** (goal < {goal:g} s: "
         f"{'met' if best < goal else 'NOT met'} on this machine).",
         "",
@@ -113,8 +137,10 @@ def main() -> None:
         f"K-S value at the reference {f0:.5g}; same iteration budget and finite-difference "
         "step for all; speed-up is PARQNM serial's wall time over the row's.",
         "",
-        table(["run", "iterations", "evaluations", "wall time [s]", "final K-S", "speed-up"],
-              upper_rows),
+        table(
+            ["run", "iterations", "evaluations", "wall time [s]", "final K-S", "speed-up"],
+            upper_rows,
+        ),
     ]
     write_section("rotor-design-quick" if args.quick else "rotor-design", "\n".join(md))
     print("\n".join(md))

@@ -65,8 +65,14 @@ def scipy_fit(case, data, batched_jac: bool, tol: float = 1e-4, max_outer: int =
             S = (Y[1:] - Y[0][None]) / delta[:, None, None]
             return -(S * w).reshape(th.size, -1).T
 
-        sol = least_squares(resid, theta, jac=jac if batched_jac else "2-point",
-                            bounds=(lower, upper), method="trf", x_scale="jac")
+        sol = least_squares(
+            resid,
+            theta,
+            jac=jac if batched_jac else "2-point",
+            bounds=(lower, upper),
+            method="trf",
+            x_scale="jac",
+        )
         nit += sol.nfev
         theta = sol.x
         e = z - sim(theta)[0]
@@ -92,16 +98,37 @@ def bench_case(name: str, data_dir, rows: list, summary: dict) -> None:
     gn = ours(case, data, "gn")
     lm = ours(case, data, "lm")
     base = gn.wall_time
-    rows.append([name, "aerolab GN (batched n+1)", gn.nit, gn.nfev, gn.wall_time, gn.det_r, 1.0,
-                 0.0])
-    rows.append([name, "aerolab LM (batched n+1)", lm.nit, lm.nfev, lm.wall_time, lm.det_r,
-                 lm.wall_time / base, float(np.max(np.abs(lm.x - gn.x) / gn.std))])
+    rows.append(
+        [name, "aerolab GN (batched n+1)", gn.nit, gn.nfev, gn.wall_time, gn.det_r, 1.0, 0.0]
+    )
+    rows.append(
+        [
+            name,
+            "aerolab LM (batched n+1)",
+            lm.nit,
+            lm.nfev,
+            lm.wall_time,
+            lm.det_r,
+            lm.wall_time / base,
+            float(np.max(np.abs(lm.x - gn.x) / gn.std)),
+        ]
+    )
     for batched in (True, False):
         label = "SciPy least_squares, " + ("batched Jacobian" if batched else "2-point Jacobian")
         print(f"{name}: {label} ...", flush=True)
         wall, nit, nsim, det, theta = scipy_fit(case, data, batched)
-        rows.append([name, label, nit, nsim, wall, det, wall / base,
-                     float(np.max(np.abs(theta - gn.x) / gn.std))])
+        rows.append(
+            [
+                name,
+                label,
+                nit,
+                nsim,
+                wall,
+                det,
+                wall / base,
+                float(np.max(np.abs(theta - gn.x) / gn.std)),
+            ]
+        )
         summary.setdefault(name, []).append(wall / base)
     summary[name + " time"] = base
 
@@ -114,8 +141,11 @@ def goal_text(names: list[str], summary: dict) -> str:
     return (
         f"Faster than SciPy: {len(faster)} of {len(real)} real-data cases. Under 1 s in this "
         f"run: {', '.join(f'`{n}`' for n in fast) or 'none'}"
-        + (f"; above 1 s: {', '.join(f'`{n}`' for n in slow)} (this shared machine)" if slow
-           else "")
+        + (
+            f"; above 1 s: {', '.join(f'`{n}`' for n in slow)} (this shared machine)"
+            if slow
+            else ""
+        )
         + "."
     )
 
@@ -123,8 +153,11 @@ def goal_text(names: list[str], summary: dict) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="leave out the C-160 case")
-    parser.add_argument("--data", default=None, help="folder of the flight data (default: "
-                        "$AEROLAB_SYSID_DATA or ../shared/sysid_data)")
+    parser.add_argument(
+        "--data",
+        default=None,
+        help="folder of the flight data (default: $AEROLAB_SYSID_DATA or ../shared/sysid_data)",
+    )
     args = parser.parse_args()
     names = ["hfb320-longitudinal", "attas-lateral", "attas-qs-stall"]
     if not args.quick:
@@ -133,14 +166,24 @@ def main() -> None:
     summary: dict = {}
     for name in names:
         bench_case(name, args.data if name != "c160-asymmetric-stall" else None, rows, summary)
-    headers = ["case", "method", "iterations / LS nfev", "simulations", "wall time [s]", "det R",
-               "time / aerolab GN", "max abs(dtheta) / std vs GN"]
+    headers = [
+        "case",
+        "method",
+        "iterations / LS nfev",
+        "simulations",
+        "wall time [s]",
+        "det R",
+        "time / aerolab GN",
+        "max abs(dtheta) / std vs GN",
+    ]
     lines = []
     for name in names:
         t = summary[name + " time"]
         ratios = ", ".join(f"{x:.2f}" for x in summary[name])
-        lines.append(f"- `{name}`: aerolab GN converged in **{t:.2f} s**; SciPy took "
-                     f"{ratios} times as long (batched / 2-point Jacobian).")
+        lines.append(
+            f"- `{name}`: aerolab GN converged in **{t:.2f} s**; SciPy took "
+            f"{ratios} times as long (batched / 2-point Jacobian)."
+        )
     md = [
         "## System identification: output error against SciPy least_squares "
         "(`benchmarks/bench_sysid.py`)",
