@@ -1,10 +1,12 @@
-"""Shared fixtures: reference data location, free ports, the dask command line."""
+"""Shared fixtures: reference data location, free ports, the dask command line, a recording
+thread pool."""
 
 from __future__ import annotations
 
 import shutil
 import socket
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -33,3 +35,15 @@ def dask_command() -> str:
     if found is None:
         pytest.fail("the dask command line is not installed (pip install 'dask[distributed]')")
     return found
+
+
+class RecordingThreads(ThreadPoolExecutor):
+    """A thread pool that records the number of points of every vectorized call submitted."""
+
+    def __init__(self, workers):
+        super().__init__(workers)
+        self.sizes = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.sizes.append(len(args[1]))
+        return super().submit(fn, *args, **kwargs)

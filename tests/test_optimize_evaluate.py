@@ -7,6 +7,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from conftest import RecordingThreads
 
 from aerolab.errors import InputError
 from aerolab.optimize import Evaluator, process_pool
@@ -192,18 +193,6 @@ def test_process_pool_pins_blas_and_openmp_to_one_thread():
     with process_pool(2) as pool, Evaluator(report_thread_limits, 1, executor=pool) as ev:
         values = ev(np.array([[0.0], [1.0]]))
     np.testing.assert_array_equal(values, [[1.0, 1.0], [1.0, 1.0]])
-
-
-class RecordingThreads(ThreadPoolExecutor):
-    """A thread pool that records the number of points of every vectorized call submitted."""
-
-    def __init__(self, workers):
-        super().__init__(workers)
-        self.sizes = []
-
-    def submit(self, fn, /, *args, **kwargs):
-        self.sizes.append(len(args[1]))
-        return super().submit(fn, *args, **kwargs)
 
 
 def vector_rosenbrock(X):

@@ -5,6 +5,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from conftest import RecordingThreads
 from scipy.optimize import Bounds
 
 from aerolab.errors import InputError
@@ -199,18 +200,6 @@ def test_progress_bar_is_silent_off_a_terminal(capsys):
     minimize(rosenbrock, [-1.2, 1.0])
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
-
-
-class RecordingThreads(ThreadPoolExecutor):
-    """A thread pool that records the number of points of every vectorized call submitted."""
-
-    def __init__(self, workers):
-        super().__init__(workers)
-        self.sizes = []
-
-    def submit(self, fn, /, *args, **kwargs):
-        self.sizes.append(len(args[1]))
-        return super().submit(fn, *args, **kwargs)
 
 
 def test_chunking_options_split_batches_and_keep_the_path():
