@@ -52,6 +52,20 @@ def self_intersections(x: np.ndarray, y: np.ndarray) -> list[tuple[int, int]]:
     return [(int(i), int(j)) for i, j in idx if not (i == 0 and j == m - 1)]
 
 
+def _cubic(spline: CubicSpline, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Value, first and second derivative of a cubic spline at one point, from its piece's
+    coefficients (a scalar call of the spline object costs several times as much)."""
+    knots = spline.x
+    k = min(max(int(np.searchsorted(knots, t)) - 1, 0), knots.size - 2)
+    d = t - float(knots[k])
+    c0, c1, c2, c3 = spline.c[:, k]
+    return (
+        ((c0 * d + c1) * d + c2) * d + c3,
+        (3.0 * c0 * d + 2.0 * c1) * d + c2,
+        6.0 * c0 * d + 2.0 * c1,
+    )
+
+
 @dataclass(frozen=True, eq=False)
 class Airfoil:
     """An airfoil contour in Selig order (TE, upper surface, LE, lower surface, TE).
@@ -139,11 +153,12 @@ class Airfoil:
         """Cumulative arc length along the contour, starting at 0 at the first point."""
         return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(self.x), np.diff(self.y)))])
 
-    def _spline(self) -> tuple[np.ndarray, CubicSpline, CubicSpline]:
+    def _spline(self) -> tuple[np.ndarray, CubicSpline]:
+        """Arc length and the contour spline ``s -> (x, y)`` (one spline of both coordinates)."""
         cached = self.__dict__.get("_splines")
         if cached is None:
             s = self.arc_length
-            cached = (s, CubicSpline(s, self.x), CubicSpline(s, self.y))
+            cached = (s, CubicSpline(s, np.column_stack([self.x, self.y])))
             object.__setattr__(self, "_splines", cached)  # the shape never changes
         return cached
 
@@ -156,17 +171,17 @@ class Airfoil:
         """
         if np.isfinite(self._le):
             return self._le
-        s, sx, sy = self._spline()
+        s, contour = self._spline()
         te = self.te_point
         i = int(np.argmax(np.hypot(self.x - te[0], self.y - te[1])))
         lo, hi = s[max(i - 2, 0)], s[min(i + 2, len(s) - 1)]
         # Newton on d/ds |P(s) - TE|^2 / 2 = (P - TE) . P' = 0 from the farthest node
         t = float(s[i])
         for _ in range(30):
-            dx, dy = float(sx(t)) - te[0], float(sy(t)) - te[1]
-            x1, y1, x2, y2 = float(sx(t, 1)), float(sy(t, 1)), float(sx(t, 2)), float(sy(t, 2))
-            g = dx * x1 + dy * y1
-            h = x1 * x1 + y1 * y1 + dx * x2 + dy * y2
+            p, p1, p2 = _cubic(contour, t)
+            r = p - te
+            g = float(r @ p1)
+            h = float(p1 @ p1 + r @ p2)
             if not h < 0:  # not a maximum of the distance: use the bracketing search
                 break
             step = -g / h
@@ -175,7 +190,7 @@ class Airfoil:
                 object.__setattr__(self, "_le", t)
                 return t
         res = minimize_scalar(
-            lambda t: -float(np.hypot(sx(t) - te[0], sy(t) - te[1])),
+            lambda t: -float(np.hypot(*(contour(t) - te))),
             bounds=(lo, hi),
             method="bounded",
             options={"xatol": 1e-12 * max(s[-1], 1e-300)},
@@ -187,9 +202,8 @@ class Airfoil:
     @property
     def le_point(self) -> np.ndarray:
         """Leading-edge point on the contour spline."""
-        _, sx, sy = self._spline()
-        t = self.le_arc
-        return np.array([float(sx(t)), float(sy(t))])
+        _, contour = self._spline()
+        return np.asarray(contour(self.le_arc), dtype=float)
 
     @property
     def le_index(self) -> int:
@@ -257,17 +271,16 @@ class Airfoil:
         n = max(int(n_panels), 10)
         n += n % 2
         half = n // 2
-        s, sx, sy = self._spline()
+        s, contour = self._spline()
         sle = self.le_arc
         t = np.linspace(0.0, 1.0, half + 1)
         if spacing == "uniform":
             snew = np.concatenate([sle * t, sle + (s[-1] - sle) * t[1:]])
-            return Airfoil(sx(snew), sy(snew), self.name)
+            return Airfoil(*contour(snew).T, self.name)
         t = 0.5 * (1.0 - np.cos(np.pi * t))
         # stretched arc length from the curvature on a fine sampling that includes the LE point
         fine = np.unique(np.concatenate([np.linspace(0.0, s[-1], 4001), [sle]]))
-        d1x, d1y = sx(fine, 1), sy(fine, 1)
-        d2x, d2y = sx(fine, 2), sy(fine, 2)
+        (d1x, d1y), (d2x, d2y) = contour(fine, 1).T, contour(fine, 2).T
         kappa = np.abs(d1x * d2y - d1y * d2x) / np.maximum(np.hypot(d1x, d1y) ** 3, 1e-300)
         kappa = np.convolve(np.pad(kappa, 2, mode="edge"), np.ones(5) / 5, mode="valid")
         # the spline's free ends can show spurious curvature: cap by the contour's interior
@@ -282,7 +295,7 @@ class Airfoil:
         target = np.concatenate([s_le * t, s_le + (s_end - s_le) * t[1:]])
         snew = np.interp(target, stretched, fine)
         snew[half] = sle
-        return Airfoil(sx(snew), sy(snew), self.name)
+        return Airfoil(*contour(snew).T, self.name)
 
     def normalize(self) -> Airfoil:
         """Leading edge at the origin, trailing-edge midpoint at (1, 0)."""
