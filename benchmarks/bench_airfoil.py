@@ -30,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, table, write_section  # noqa: E402
 
-from aerolab.airfoil import analyze, naca, xfoil  # noqa: E402
+from aerolab.airfoil import Airfoil, analyze, naca, xfoil  # noqa: E402
 from aerolab.airfoil.inverse import (  # noqa: E402
     CpMismatch,
     Preconditioned,
@@ -58,61 +58,87 @@ def best_of(fn, repeats: int) -> float:
 
 
 # ----------------------------------------------------------------------------- 1. solver speed
+def _interleaved_best(cases: dict, repeats: int) -> dict:
+    """The best time of each case over ``repeats`` rounds, every round running every case once,
+    so that a slow spell of the shared machine falls on all of them alike."""
+    best = dict.fromkeys(cases, np.inf)
+    for _ in range(repeats):
+        for name, fn in cases.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
+
+
 def solver_speed(repeats: int):
-    foils = [
-        naca(f"{m}{p}{t:02d}", 160)
-        for m in (0, 1, 2, 3, 4)
-        for p in (2, 4)
-        for t in (9, 11, 12, 15, 18)
-    ]
+    codes = [f"{m}{p}{t:02d}" for m in (0, 1, 2, 3, 4) for p in (2, 4) for t in (9, 11, 12, 15, 18)]
+    foils = [naca(c, 160) for c in codes]
     assert len(foils) == 50 and len({f.name for f in foils}) == 50
     threads = default_threads()
-    one = best_of(lambda: xfoil.run_many(foils[:1], [4.0]), repeats)
-    fifty = best_of(lambda: xfoil.run_many(foils, [4.0]), repeats)
-    x_new = (fifty - one) / 49
-    ref = xfoil.run_many(foils, [4.0])
-    single = best_of(lambda: [analyze(f, 4.0) for f in foils], repeats) / 50
-    batched = best_of(lambda: analyze(foils, 4.0), repeats) / 50
     X = np.stack([f.x for f in foils])
     Y = np.stack([f.y for f in foils])
-    raw_single = (
-        best_of(lambda: [solve_arrays(x, y, 4.0) for x, y in zip(X, Y, strict=True)], repeats) / 50
-    )
-    raw_one_thread = best_of(lambda: solve_arrays(X, Y, 4.0, threads=1), repeats) / 50
-    raw_batched = best_of(lambda: solve_arrays(X, Y, 4.0), repeats) / 50
+
+    def fresh():  # new Airfoil objects: each finds its leading edge again
+        return [Airfoil(f.x, f.y, f.name) for f in foils]
+
+    cases = {
+        "xfoil one": lambda: xfoil.run_many(foils[:1], [4.0]),
+        "xfoil fifty": lambda: xfoil.run_many(foils, [4.0]),
+        "fresh": fresh,
+        "analyze single": lambda: [analyze(f, 4.0) for f in fresh()],
+        "analyze batched": lambda: analyze(fresh(), 4.0),
+        "raw single": lambda: [solve_arrays(x, y, 4.0) for x, y in zip(X, Y, strict=True)],
+        "raw one thread": lambda: solve_arrays(X, Y, 4.0, threads=1),
+        "raw batched": lambda: solve_arrays(X, Y, 4.0),
+    }
+    t = _interleaved_best(cases, repeats)
+    one = t["xfoil one"]
+    x_new = (t["xfoil fifty"] - one) / 49
+    per = {k: v / 50 for k, v in t.items()}
+    single = per["analyze single"] - per["fresh"]
+    batched = per["analyze batched"] - per["fresh"]
+    ref = xfoil.run_many(foils, [4.0])
     ours = analyze(foils, 4.0)
     conv = [r.converged[0] for r in ref]
     dcl = max(abs(o.cl - r.cl[0]) for o, r, c in zip(ours, ref, conv, strict=True) if c)
     rows = [
-        ["XFOIL, one process per geometry", one * 1e3, 1.0 * one / x_new, "-"],
+        ["XFOIL, one process per geometry", one * 1e3, one / x_new, "-"],
         ["XFOIL, new geometry in a running process", x_new * 1e3, 1.0, "anchor 4 ms"],
-        ["panel, analyze() one geometry per call", single * 1e3, single / x_new, "<= 0.25"],
         [
-            f"panel, analyze() 50 in one call, {threads} threads",
-            batched * 1e3,
-            batched / x_new,
-            "<= 0.05",
+            "panel, solve_arrays() one per call",
+            per["raw single"] * 1e3,
+            per["raw single"] / x_new,
+            "<= 0.25",
         ],
-        ["panel, solve_arrays() one per call", raw_single * 1e3, raw_single / x_new, "<= 0.25"],
         [
             "panel, solve_arrays() 50 in one call, 1 thread",
-            raw_one_thread * 1e3,
-            raw_one_thread / x_new,
+            per["raw one thread"] * 1e3,
+            per["raw one thread"] / x_new,
             "-",
         ],
         [
             f"panel, solve_arrays() 50 in one call, {threads} threads",
-            raw_batched * 1e3,
-            raw_batched / x_new,
+            per["raw batched"] * 1e3,
+            per["raw batched"] / x_new,
             "<= 0.05",
+        ],
+        ["panel, analyze() one new Airfoil per call", single * 1e3, single / x_new, "-"],
+        [
+            f"panel, analyze() 50 new Airfoils in one call, {threads} threads",
+            batched * 1e3,
+            batched / x_new,
+            "-",
         ],
     ]
     note = (
         f"XFOIL converged {sum(conv)} of 50; max |CL panel - CL XFOIL| over those: {dcl:.1e}. "
-        "analyze() includes the leading-edge search of each Airfoil (for the chord and the "
-        "quarter-chord point); solve_arrays() is the design path (coordinates straight in). "
-        f"A batched call splits its geometries over {threads} threads (the processors of this "
-        "machine; 1 inside the engine's worker processes); XFOIL runs on one."
+        "solve_arrays() is the panel solve (coordinates straight in, as inverse design calls "
+        "it); the goals apply to it. analyze() on new Airfoil objects also finds each leading "
+        "edge on the contour spline (for the chord and the quarter-chord point), which takes "
+        "longer than the solve; an Airfoil keeps its leading edge once found. A batched call "
+        f"splits its geometries over {threads} threads (the processors of this machine; 1 "
+        "inside the engine's worker processes); XFOIL runs on one. Every round of the "
+        f"{repeats} ran every row once, and each row keeps its best round."
     )
     return rows, note
 
