@@ -384,3 +384,14 @@ def test_a_pressure_distribution_is_no_airfoil(tmp_path):
     path = TargetCp.from_airfoil(naca("2412"), 4.0).to_file(tmp_path / "cp.dat")
     with pytest.raises(AirfoilFileError, match=r"cp\.dat: .*looks like a pressure distribution"):
         read(path)
+
+
+def test_shape_error_measures_the_largest_distance_between_contours():
+    from aerolab.airfoil.geometry import shape_error
+
+    # the same section at two resolutions: the chord spline's own error only
+    assert shape_error(naca("2412"), naca("2412", n_panels=320)) < 2e-5
+    # NACA 0012 against 0015: half of the 3 % thickness difference, at the thickest point
+    assert shape_error(naca("0012"), naca("0015")) == pytest.approx(0.015, abs=2e-4)
+    # 2 % camber at 40 % chord on the same thickness
+    assert shape_error(naca("2412"), naca("0012")) == pytest.approx(0.02, abs=5e-4)

@@ -385,3 +385,26 @@ class Airfoil:
 
     def __repr__(self) -> str:
         return f"Airfoil({self.name!r}, {self.n_points} points)"
+
+
+def shape_error(airfoil: Airfoil, reference: Airfoil, samples: int = 2000) -> float:
+    """Largest distance of ``airfoil``'s contour from ``reference``'s, in reference chords.
+
+    Every node of ``airfoil`` is measured against ``reference`` resampled to ``samples`` points on
+    its contour spline (the nearest of them, refined on the two segments beside it). This is the
+    largest ``|Δy|/c`` of the two surfaces away from the leading edge, where the surfaces are
+    nearly flat, and it stays meaningful at the leading edge, where a vertical ``Δy`` at fixed
+    ``x`` would blow up for a tiny shift along the chord.
+    """
+    ref = reference.repanel(samples, spacing="uniform")
+    P = np.column_stack([airfoil.x, airfoil.y])
+    A = np.column_stack([ref.x, ref.y])
+    seg = A[1:] - A[:-1]
+    i = np.argmin(np.sum((P[:, None, :] - A[None, :, :]) ** 2, axis=2), axis=1)
+    best = np.full(P.shape[0], np.inf)
+    for j in (i - 1, i):  # the segments on either side of the nearest sample
+        j = np.clip(j, 0, seg.shape[0] - 1)
+        d = seg[j]
+        t = np.clip(np.sum((P - A[j]) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+        best = np.minimum(best, np.hypot(*(P - A[j] - t[:, None] * d).T))
+    return float(best.max() / reference.chord)
