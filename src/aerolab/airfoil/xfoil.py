@@ -7,10 +7,20 @@ solve, so it runs with ``LD_PRELOAD`` of a tiny library that makes ``_gfortran_s
 on first use into the user's cache directory.
 
 A point XFOIL does not converge comes back with ``converged=False`` and NaN coefficients, and its
-result with ``status`` `Status.NOT_CONVERGED`; a crashed or timed-out process marks all of its
-points so, with ``status`` `Status.FAILED` and the reason in ``message``. A polar line whose
-CL or CM is not a finite number (XFOIL prints NaN on a degenerate contour) is not a converged
-point. Only a missing executable raises (`XfoilNotFound`), and inputs out of range
+result with ``status`` `Status.NOT_CONVERGED`; XFOIL's own words on it (``VISCAL:  Convergence
+failed``, the boundary-layer march's ``MRCHDU`` lines ...) are kept per point in ``reasons``.
+A polar line whose CL or CM is not a finite number (XFOIL prints NaN on a degenerate contour) is
+not a converged point.
+
+Progress is watched point by point: after each angle the command script holds a marker (an
+unknown command, which XFOIL answers with a line of its own), so the output splits into one piece
+per point and the points finished before a kill are known. With ``point_timeout`` a point that
+runs longer than that is killed (the whole process group), flagged ``converged=False`` with the
+reason "timed out after X s", and the points after it run on in a fresh process: one hung point
+loses only itself. Without it the process as a whole has ``timeout`` seconds; a timed-out or
+crashed process then flags the points it had not finished (``status`` `Status.FAILED`).
+
+Only a missing executable raises (`XfoilNotFound`), and inputs out of range
 (`InputError`: see `MAX_NODES`, `RE_RANGE`, `NCRIT_MAX`).
 """
 
@@ -18,10 +28,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re as regex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -174,6 +188,9 @@ class XfoilResult(Result):
     message : str
         What happened: every point converged, how many did not, or why points are missing
         (timeout, crash).
+    reasons : tuple of str
+        Per point: "converged", or why not, in XFOIL's words where it gave any (e.g.
+        "VISCAL:  Convergence failed"), "timed out after X s", or the crash.
     status : Status
         `Status.SUCCESS` when every point converged, `Status.NOT_CONVERGED` when some did not,
         `Status.FAILED` when the process crashed or timed out first.
@@ -196,6 +213,7 @@ class XfoilResult(Result):
     cp: tuple[np.ndarray | None, ...] | None = None
     message: str = ""
     status: Status = Status.SUCCESS
+    reasons: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", Status(self.status))
@@ -230,6 +248,7 @@ class XfoilResult(Result):
                 "x": self.x,
                 "cp": self.cp,
                 "message": self.message,
+                "reasons": list(self.reasons),
                 "success": self.success,
                 "status": self.status,
             }
@@ -318,6 +337,178 @@ def _check_inputs(
         raise InputError(f"XFOIL: at most {MAX_NODES} nodes (n_panels), got {n_panels}")
 
 
+#: The marker after every point of a command script: no XFOIL command, so XFOIL answers it with
+#: "ZZPT command not recognized", a line that closes the point's piece of output.
+MARKER = "ZZPT"
+MARKER_REPLY = "ZZPT command not recognized"
+#: Seconds the first point of a process gets on top of ``point_timeout`` (start-up, loading and
+#: paneling: milliseconds alone, seconds on a loaded machine).
+STARTUP_S = 5.0
+#: Seconds for a whole process when no ``point_timeout`` is given (`run_many`'s default).
+DEFAULT_TIMEOUT = 60.0
+#: XFOIL's lines that say why a point did not converge (kept in ``reasons``).
+_WORDS = regex.compile(
+    r"converge|fail|invalid|too large|singular|error|stopp|halt|nan\b|negative|exceed",
+    regex.IGNORECASE,
+)
+
+
+@dataclass
+class _Watched:
+    """One watched XFOIL process: its output split at the markers and how it ended."""
+
+    pieces: list[str]  # the output of each finished point, in order
+    tail: str  # output after the last marker (the point running when it ended)
+    returncode: int | None  # None: killed
+    killed: str  # "" (ended by itself), "point" or "total"
+
+
+def _watch(
+    exe: str,
+    lib: Path,
+    cmds: list[str],
+    work: Path,
+    total: float | None,
+    point: float | None,
+) -> _Watched:
+    """Run XFOIL on ``cmds`` in ``work`` (as `_run`), reading its output as it comes.
+
+    The process group is killed when a point (the time since the previous marker; the first
+    point gets `STARTUP_S` more) runs past ``point`` seconds, or the whole past ``total``.
+    """
+    env = dict(os.environ)
+    env["LD_PRELOAD"] = " ".join(v for v in (str(lib), env.get("LD_PRELOAD", "")) if v)
+    env["GFORTRAN_UNBUFFERED_PRECONNECTED"] = "y"  # output as it is written, for the markers
+    env.pop("DISPLAY", None)
+    proc = subprocess.Popen(
+        [exe],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        cwd=work,
+        env=env,
+        text=True,
+        errors="replace",
+        start_new_session=True,  # a kill takes the whole group (a wrapper script's xfoil too)
+    )
+    lock = threading.Lock()
+    pieces: list[str] = []
+    current: list[str] = []
+    start = time.monotonic()
+    last = [start + STARTUP_S]  # when the running point started (its clock)
+
+    def feed() -> None:
+        try:
+            assert proc.stdin is not None
+            proc.stdin.write("\n".join(cmds) + "\n")
+            proc.stdin.close()
+        except OSError:  # the process ended or was killed before reading everything
+            pass
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            with lock:
+                current.append(line)
+                if MARKER_REPLY in line:
+                    pieces.append("".join(current))
+                    current.clear()
+                    last[0] = time.monotonic()
+
+    threads = [threading.Thread(target=f, daemon=True) for f in (feed, read)]
+    for t in threads:
+        t.start()
+    killed = ""
+    while proc.poll() is None:
+        now = time.monotonic()
+        with lock:
+            since = now - last[0]
+        if point is not None and since > point:
+            killed = "point"
+        elif total is not None and now - start > total:
+            killed = "total"
+        if killed:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            break
+        time.sleep(0.02)
+    proc.wait()
+    for t in threads:
+        t.join(timeout=5.0)
+    with lock:
+        return _Watched(list(pieces), "".join(current), None if killed else proc.returncode, killed)
+
+
+def _xfoil_words(text: str) -> str:
+    """XFOIL's own words in a point's output on why it did not converge: the distinct lines
+    that say so (numbers stripped for the count), the first of each kind with how many more."""
+    kinds: dict[str, list[str]] = {}
+    for raw in text.splitlines():
+        line = " ".join(raw.split())
+        if not line or MARKER_REPLY in line or not _WORDS.search(line):
+            continue
+        line = regex.sub(r"^\.?\w*\s+c>\s*", "", line)  # a prompt before the words
+        kind = regex.sub(r"[-+]?\d[\d.]*(?:[Ee][-+]?\d+)?", "#", line)
+        kinds.setdefault(kind, []).append(line)
+    parts = []
+    for lines in kinds.values():
+        more = len(lines) - 1
+        parts.append(lines[0] + (f" (and {more} more such line{'s' * (more > 1)})" if more else ""))
+    return "; ".join(parts)
+
+
+def _script(
+    todo: list[tuple[int, int]],
+    attempt: int,
+    alpha: np.ndarray,
+    re_: float | None,
+    mach: float,
+    ncrit: float,
+    xtr: tuple[float, float],
+    iterations: int,
+    repanel: bool,
+    n_panels: int,
+    cp: bool,
+) -> list[str]:
+    """The command script for the points ``todo`` (airfoil, angle index), in order.
+
+    Files of a later attempt (a fresh process after a timeout) get their own names, so XFOIL
+    never meets an existing file (it would ask before overwriting or appending)."""
+    suffix = "" if attempt == 0 else f"_r{attempt}"
+    cmds = ["PLOP", "G F", ""]
+    first = True
+    for k in dict.fromkeys(k for k, _ in todo):
+        cmds += [f"LOAD a{k}.dat"]
+        if repanel and first and n_panels:
+            # PPAR needs a loaded airfoil (before one, XFOIL refuses it and keeps 160)
+            cmds += ["PPAR", f"N {int(n_panels)}", "", ""]
+        if repanel:
+            cmds += ["PANE"]
+        if cp:
+            cmds += [f"PSAV n{k}{suffix}.dat"]
+        cmds += ["OPER"]
+        if re_ is not None:
+            # VISC toggles: switch viscous mode on once; later airfoils only set Re
+            cmds += [f"VISC {float(re_):.6g}" if first else f"RE {float(re_):.6g}"]
+            cmds += [f"ITER {int(iterations)}"]
+            cmds += ["VPAR", f"N {float(ncrit):g}", f"XTR {xtr[0]:g} {xtr[1]:g}", ""]
+        if mach:
+            cmds += [f"MACH {float(mach):g}"]
+        cmds += ["PACC", f"p{k}{suffix}.txt", ""]
+        for kk, j in todo:
+            if kk != k:
+                continue
+            cmds += [f"ALFA {alpha[j]:.4f}"]
+            if cp:
+                cmds += [f"CPWR c{k}_{j}.txt"]
+            cmds += [MARKER]
+        cmds += ["PACC", "PDEL 0", ""]  # XFOIL stores at most 12 polars: drop them
+        first = False
+    return cmds + ["QUIT"]
+
+
 def run_many(
     airfoils: Sequence[Airfoil],
     alpha_deg: float | Sequence[float],
@@ -329,7 +520,8 @@ def run_many(
     repanel: bool | None = None,
     n_panels: int = 160,
     cp: bool = False,
-    timeout: float = 60.0,
+    timeout: float | None = None,
+    point_timeout: float | None = None,
 ) -> list[XfoilResult]:
     """Analyze several airfoils in ONE XFOIL process, each at the same angles.
 
@@ -354,8 +546,14 @@ def run_many(
         nodes. Default: repanel for viscous runs, not for inviscid ones.
     cp : bool
         Also return the Cp distribution of every converged point.
-    timeout : float
-        Seconds for the whole process.
+    timeout : float, optional
+        Seconds for the whole call. Default: `DEFAULT_TIMEOUT` without ``point_timeout``, no
+        limit with it (every point is bounded then).
+    point_timeout : float, optional
+        Seconds one point (one angle of one airfoil) may take; the first point of a process gets
+        `STARTUP_S` more. A point past it is killed and flagged (reason "timed out after X s"),
+        and the points after it run on in a fresh XFOIL process. A process that crashes is
+        treated alike: the point it died on is flagged with the crash, the rest run on.
 
     Returns
     -------
@@ -364,6 +562,9 @@ def run_many(
     exe = _require_executable()
     alpha = np.atleast_1d(np.asarray(alpha_deg, dtype=float))
     _check_inputs(alpha, re, float(mach), float(ncrit), xtr, int(n_panels))
+    for name, value in (("timeout", timeout), ("point_timeout", point_timeout)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise InputError(f"XFOIL: {name} must be a positive number of seconds, got {value}")
     foils = list(airfoils)
     if repanel is None:
         repanel = re is not None
@@ -373,67 +574,135 @@ def run_many(
                 f"XFOIL: airfoil {a.name!r} has {a.n_points} nodes, XFOIL holds at most "
                 f"{MAX_NODES + 1}; repanel it first"
             )
+    if timeout is None and point_timeout is None:
+        timeout = DEFAULT_TIMEOUT
     lib = nofpe_library()
+    m = alpha.size
     with tempfile.TemporaryDirectory(prefix="aerolab-xfoil-") as tmp:
         work = Path(tmp)
-        cmds = ["PLOP", "G F", ""]
         for k, a in enumerate(foils):
             _write_airfoil(a, work / f"a{k}.dat")
-            cmds += [f"LOAD a{k}.dat"]
-            if repanel and k == 0 and n_panels:
-                # PPAR needs a loaded airfoil (before one, XFOIL refuses it and keeps 160)
-                cmds += ["PPAR", f"N {int(n_panels)}", "", ""]
-            if repanel:
-                cmds += ["PANE"]
-            if cp:
-                cmds += [f"PSAV n{k}.dat"]
-            cmds += ["OPER"]
-            if re is not None:
-                # VISC toggles: switch viscous mode on once; later airfoils only set Re
-                cmds += [f"VISC {float(re):.6g}" if k == 0 else f"RE {float(re):.6g}"]
-                cmds += [f"ITER {int(iterations)}"]
-                cmds += ["VPAR", f"N {float(ncrit):g}", f"XTR {xtr[0]:g} {xtr[1]:g}", ""]
-            if mach:
-                cmds += [f"MACH {float(mach):g}"]
-            cmds += ["PACC", f"p{k}.txt", ""]
-            for j, a_deg in enumerate(alpha):
-                cmds += [f"ALFA {a_deg:.4f}"]
-                if cp:
-                    cmds += [f"CPWR c{k}_{j}.txt"]
-            cmds += ["PACC", "PDEL 0", ""]  # XFOIL stores at most 12 polars: drop them
-        cmds += ["QUIT"]
+        todo = [(k, j) for k in range(len(foils)) for j in range(m)]
+        runs: list[list[tuple[int, int]]] = []  # the points each attempt ran, in order
+        pieces: dict[tuple[int, int], str] = {}  # each point's output
+        lost: dict[tuple[int, int], str] = {}  # points the process lost, and how
         message = ""
-        try:
-            proc = _run(exe, lib, cmds, work, timeout)
-            if proc.returncode != 0:
-                tail = " ".join((proc.stdout + proc.stderr).split()[-12:])
-                message = f"xfoil exited with status {proc.returncode}: {tail}"
-        except subprocess.TimeoutExpired:
-            message = f"xfoil timed out after {timeout:g} s"
+        t0 = time.monotonic()
+        while todo:
+            left = None if timeout is None else timeout - (time.monotonic() - t0)
+            if left is not None and left <= 0:
+                for p in todo:
+                    lost[p] = f"xfoil timed out after {timeout:g} s"
+                message = f"xfoil timed out after {timeout:g} s"
+                break
+            cmds = _script(
+                todo, len(runs), alpha, re, float(mach), float(ncrit), xtr, iterations,
+                bool(repanel), int(n_panels), cp,
+            )  # fmt: skip
+            watched = _watch(exe, lib, cmds, work, left, point_timeout)
+            runs.append(todo)
+            done = len(watched.pieces)
+            pieces.update(zip(todo, watched.pieces, strict=False))
+            rest = todo[done:]
+            if not rest:
+                break
+            pieces[rest[0]] = watched.tail
+            if watched.killed == "point":
+                lost[rest[0]] = f"timed out after {point_timeout:g} s"
+            elif watched.killed == "total":
+                message = f"xfoil timed out after {timeout:g} s"
+                for p in rest:
+                    lost[p] = message
+                break
+            else:
+                text = " ".join(watched.tail.split()[-12:])
+                crash = f"xfoil exited with status {watched.returncode}: {text}"
+                if point_timeout is None:
+                    message = crash
+                    for p in rest:
+                        lost[p] = crash
+                    break
+                lost[rest[0]] = crash
+            todo = rest[1:]  # a fresh process for the points after the one lost
         return [
-            _collect(work, k, a, alpha, re, float(mach), float(ncrit), cp, message)
+            _collect(
+                work,
+                k,
+                a,
+                alpha,
+                re,
+                float(mach),
+                float(ncrit),
+                cp,
+                message,
+                runs=runs,
+                pieces=pieces,
+                lost=lost,
+            )  # fmt: skip
             for k, a in enumerate(foils)
         ]
 
 
-def _collect(work, k, airfoil, alpha, re, mach, ncrit, want_cp, message) -> XfoilResult:
-    polar = _read_polar(work / f"p{k}.txt")
+def _collect(
+    work,
+    k,
+    airfoil,
+    alpha,
+    re,
+    mach,
+    ncrit,
+    want_cp,
+    message,
+    runs: list[list[tuple[int, int]]] | None = None,
+    pieces: dict[tuple[int, int], str] | None = None,
+    lost: dict[tuple[int, int], str] | None = None,
+) -> XfoilResult:
+    """The result of airfoil ``k`` from the files in ``work``: ``runs`` are the points of each
+    attempt (attempt 0 wrote ``p{k}.txt``, attempt a ``p{k}_r{a}.txt``), ``pieces`` each point's
+    output, ``lost`` the points a process lost with the reason."""
     m = alpha.size
+    runs = [[(k, j) for j in range(m)]] if runs is None else runs
+    pieces = pieces or {}
+    lost = lost or {}
     out = np.full((m, 7), np.nan)
     conv = np.zeros(m, dtype=bool)
-    for row in polar:
-        if re is not None and not row[2] > 0:  # a viscous point without drag: not a result
+    why = [""] * m
+    for attempt, ran in enumerate(runs):
+        suffix = "" if attempt == 0 else f"_r{attempt}"
+        mine = [j for kk, j in ran if kk == k]
+        pos = 0  # polar lines come in the order the points ran (converged ones only)
+        for row in _read_polar(work / f"p{k}{suffix}.txt"):
+            hit = next(
+                (i for i in range(pos, len(mine)) if abs(alpha[mine[i]] - row[0]) < 6e-4), None
+            )
+            if hit is None:
+                continue
+            pos = hit + 1
+            j = mine[hit]
+            if re is not None and not row[2] > 0:  # a viscous point without drag: not a result
+                why[j] = "XFOIL gave no drag (no boundary-layer solution)"
+                continue
+            if not (np.isfinite(row[1]) and np.isfinite(row[4])):  # NaN: a degenerate contour
+                why[j] = "XFOIL printed NaN for CL or CM (a degenerate contour)"
+                continue
+            out[j] = row
+            conv[j] = True
+    reasons = []
+    for j in range(m):
+        if conv[j]:
+            reasons.append("converged")
             continue
-        if not (np.isfinite(row[1]) and np.isfinite(row[4])):  # NaN: a degenerate contour
-            continue
-        hit = np.flatnonzero((np.abs(alpha - row[0]) < 6e-4) & ~conv)
-        if hit.size:
-            out[hit[0]] = row
-            conv[hit[0]] = True
+        words = _xfoil_words(pieces.get((k, j), ""))
+        said = [v for v in (lost.get((k, j), ""), why[j], words) if v]
+        reasons.append("; ".join(said) if said else "XFOIL gave no polar point")
     cps = None
     x = y = None
     if want_cp:
-        x, y = _read_nodes(work / f"n{k}.dat")
+        for attempt in range(len(runs)):
+            suffix = "" if attempt == 0 else f"_r{attempt}"
+            x, y = _read_nodes(work / f"n{k}{suffix}.dat")
+            if x is not None:
+                break
         cps = []
         for j in range(m):
             got = _read_cp(work / f"c{k}_{j}.txt") if conv[j] else None
@@ -441,14 +710,25 @@ def _collect(work, k, airfoil, alpha, re, mach, ncrit, want_cp, message) -> Xfoi
                 x = got[0]
             cps.append(None if got is None else got[1])
         cps = tuple(cps)
+    timed = sum("timed out" in lost.get((k, j), "") for j in range(m))
     if conv.all():
         status = Status.SUCCESS
-        message = message or ("converged" if m == 1 else f"all {m} points converged")
+        message = "converged" if m == 1 else f"all {m} points converged"
     elif message:  # the process crashed or timed out
         status = Status.FAILED
     else:
-        status = Status.NOT_CONVERGED
-        message = f"{int((~conv).sum())} of {m} points did not converge"
+        bad = int((~conv).sum())
+        message = f"{bad} of {m} points did not converge"
+        if any((k, j) in lost for j in range(m)):
+            status = Status.FAILED
+            extra = f"{timed} timed out after the per-point limit" if timed else ""
+            crashed = sum((k, j) in lost for j in range(m)) - timed
+            extra += (", " if extra and crashed else "") + (
+                f"{crashed} lost to a crash" if crashed else ""
+            )
+            message += f" ({extra})"
+        else:
+            status = Status.NOT_CONVERGED
     if re is None:
         out[:, 2] = np.nan
         out[:, 3] = np.nan
@@ -471,6 +751,7 @@ def _collect(work, k, airfoil, alpha, re, mach, ncrit, want_cp, message) -> Xfoi
         cp=cps,
         message=message,
         status=status,
+        reasons=tuple(reasons),
     )
 
 
