@@ -80,9 +80,9 @@ def test_qnmdif_line_search_is_sequential():
 
     sizes, outcome = _batch_sizes(qnmdif, 3)
     assert outcome.success
-    assert set(sizes) == {1, 3, 6}  # one point at a time, forward gradient n, central 2n
-    assert sizes[:2] == [1, 3]  # starts on forward differences
-    assert sizes.index(6) > 10  # and switches to central late
+    # one point at a time, the gradient's points too (the switch from forward to central
+    # differences: tests/test_optimize_qnmdif.py)
+    assert set(sizes) == {1}
 
 
 @pytest.mark.parametrize("method", METHODS)

@@ -3,8 +3,11 @@
 `parallel_grid` is PARQNM's: k trial steps q equally spaced in [q_min, q_max] along the direction,
 evaluated as one batch, the best kept; the grid moves down when no trial improves and up when the
 best sits at the far end, and an optional second, finer batch refines around the best.
-`parabolic` is the sequential baseline's: one trial at a time, backtracking by safeguarded
-parabolic interpolation until the sufficient-decrease condition holds.
+`parabolic` is the sequential baseline's (QNMDIF's, after Gill and Murray's safeguarded
+steplength algorithm): one trial at a time, a line *minimization* that brackets the minimum along
+the direction and closes in on it by safeguarded parabolic interpolation. `backtracking` is the
+cheaper alternative (``options={"line_search": "backtracking"}``): one trial at a time, stepping
+back by safeguarded parabolic interpolation until the first sufficient decrease (Armijo).
 """
 
 from __future__ import annotations
@@ -87,7 +90,7 @@ def parallel_grid(
     return _LineResult(best.q, best.x, best.f, trials)
 
 
-def parabolic(
+def backtracking(
     x: np.ndarray,
     f0: float,
     slope: float,
@@ -120,3 +123,148 @@ def parabolic(
             q_new = 0.5 * q
         q = float(np.clip(q_new, 0.1 * q, 0.5 * q))
     return _LineResult(0.0, x, f0, max_trials)
+
+
+@dataclass(frozen=True)
+class _Parabola:
+    """A parabola along the line, as its curvature ``c`` (half the second derivative) and its
+    derivative ``d_ref`` at ``q_ref``: the derivative at q is ``d_ref + 2 c (q - q_ref)``."""
+
+    c: float
+    q_ref: float
+    d_ref: float
+
+    def slope(self, q: float) -> float:
+        return self.d_ref + 2.0 * self.c * (q - self.q_ref)
+
+    def vertex(self) -> float:
+        return self.q_ref - self.d_ref / (2.0 * self.c)
+
+
+def _through_slope(f0: float, slope: float, q1: float, f1: float) -> _Parabola | None:
+    """The parabola with value ``f0`` and derivative ``slope`` at 0, through (q1, f1)."""
+    if not (np.isfinite(f1) and q1 > 0):
+        return None
+    return _Parabola((f1 - f0 - slope * q1) / (q1 * q1), 0.0, slope)
+
+
+def _through_three(q: list[float], f: list[float]) -> _Parabola | None:
+    """The parabola through three points (distinct abscissae, in increasing order)."""
+    if not all(np.isfinite(f)):
+        return None
+    d12 = (f[1] - f[0]) / (q[1] - q[0])
+    d23 = (f[2] - f[1]) / (q[2] - q[1])
+    return _Parabola((d23 - d12) / (q[2] - q[0]), 0.5 * (q[0] + q[1]), d12)
+
+
+def _model(qs: list[float], fs: list[float], i: int, f0: float, slope: float):
+    """The parabola that models f along the line around the best point ``qs[i]``: through it and
+    its two neighbours when it has both, through the last three points when it is the farthest,
+    else through f0 with the slope at 0 and the nearest trial."""
+    if 0 < i < len(qs) - 1:
+        return _through_three(qs[i - 1 : i + 2], fs[i - 1 : i + 2])
+    if i >= 2:
+        return _through_three(qs[i - 2 : i + 1], fs[i - 2 : i + 1])
+    return _through_slope(f0, slope, qs[1], fs[1])
+
+
+def _moving_range(x: np.ndarray, p: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> float:
+    """The largest step beyond which the point clipped into the bounds no longer moves."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reach = np.where(p > 0, (ub - x) / p, np.where(p < 0, (lb - x) / p, 0.0))
+    return float(np.max(reach)) if reach.size else 0.0
+
+
+_GOLDEN = 0.5 * (3.0 - np.sqrt(5.0))  # 0.382: golden-section fraction
+
+
+def parabolic(
+    x: np.ndarray,
+    f0: float,
+    slope: float,
+    p: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    q0: float = 1.0,
+    eta: float = 0.1,
+    rtol: float = 1e-3,
+    margin: float = 0.1,
+    expand: float = 4.0,
+    max_trials: int = 20,
+    min_step: np.ndarray | None = None,
+):
+    """Sequential line minimization by safeguarded parabolic interpolation (Gill and Murray).
+
+    One trial point per batch along ``x + q p`` (clipped into the bounds), starting at
+    ``q = q0``. While no trial has a lower f than ``f0`` the step goes back to the minimum of the
+    parabola through ``f0``, the slope ``g . p`` at q = 0 and the nearest trial, kept within
+    [0.1, 0.5] of that trial's step. Once a trial is lower, the minimum is bracketed (the best
+    trial between two higher points) or, while the best is the farthest trial, sought beyond it
+    (up to ``expand`` times its step). Each next trial is the vertex of the parabola through the
+    best trial and its neighbours, safeguarded: inside the interval of uncertainty, at least
+    ``margin`` of its width from either end, and at least ``rtol`` times the best step from the
+    best trial; golden section where the parabola is not convex.
+
+    Stops, the best trial taken, when the derivative of that parabola at the best trial has
+    fallen to ``eta`` times the slope at q = 0 (Gill and Murray's condition on the directional
+    derivative, with the derivative estimated from the function values), when the interval of
+    uncertainty is narrower than ``2 rtol`` times the best step, at the bounds, or after
+    ``max_trials``. Without a decrease it gives up once a trial would move every variable by no
+    more than ``min_step`` (QNMDIF passes its finite-difference steps: below them the gradient
+    that set the direction says nothing). Generator yielding `Ask`, returning `_LineResult`
+    (q = 0 when no step decreased f).
+    """
+    qs, fs, xs = [0.0], [float(f0)], [x]
+    q_cap = _moving_range(x, p, lb, ub)
+    t = min(float(q0), q_cap)
+    trials = 0
+    while trials < max_trials and t > 0:
+        xt = np.clip(x + t * p, lb, ub)
+        if np.max(np.abs(xt - x)) <= 1e-14 * (1 + np.max(np.abs(x))):
+            break  # the step no longer moves the point
+        ft = float((yield Ask(xt[None, :]))[0])
+        trials += 1
+        j = int(np.searchsorted(qs, t))
+        qs.insert(j, t)
+        fs.insert(j, ft if np.isfinite(ft) else np.inf)
+        xs.insert(j, xt)
+        i = int(np.argmin(fs))  # the first of equal values: q = 0 wins a tie
+        u = qs[i]
+        model = _model(qs, fs, i, f0, slope)
+        if i == 0:  # no decrease yet: step back towards q = 0
+            hi = qs[1]
+            v = model.vertex() if model is not None and model.c > 0 else 0.5 * hi
+            t = float(np.clip(v, margin * hi, 0.5 * hi))
+            if min_step is not None and np.all(np.abs(t * p) <= min_step):
+                break  # below the finite-difference steps: the direction has failed
+            continue
+        if model is not None and abs(model.slope(u)) <= eta * abs(slope):
+            break  # the directional derivative has fallen enough
+        lo = qs[i - 1]
+        convex = model is not None and model.c > 0
+        if i == len(qs) - 1:  # the best is the farthest trial: the minimum may lie beyond
+            if u >= q_cap:
+                break  # on the bounds
+            v = model.vertex() if convex else np.inf
+            if v <= u:  # the minimum is back between lo and u
+                t = float(np.clip(v, lo + margin * (u - lo), u - margin * (u - lo)))
+            else:
+                t = float(np.clip(v, u + margin * (u - lo), min(expand * u, q_cap)))
+            continue
+        hi = qs[i + 1]
+        width = hi - lo
+        if width <= 2.0 * rtol * u:
+            break  # the interval of uncertainty is small enough
+        if convex:
+            v = model.vertex()
+        elif hi - u > u - lo:
+            v = u + _GOLDEN * (hi - u)
+        else:
+            v = u - _GOLDEN * (u - lo)
+        t = float(np.clip(v, lo + margin * width, hi - margin * width))
+        if abs(t - u) < rtol * u:  # a trial next to the best one tells nothing new
+            t = u + rtol * u if hi - u > u - lo else u - rtol * u
+    i = int(np.argmin(fs))
+    if i == 0:
+        return _LineResult(0.0, x, f0, trials)
+    return _LineResult(qs[i], xs[i], fs[i], trials)

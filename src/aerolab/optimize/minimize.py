@@ -31,6 +31,7 @@ _DEFAULTS: dict[str, Any] = {
     "line_points": 8,
     "line_range": (0.25, 2.0),
     "line_refine": False,
+    "line_search": "parabolic",  # QNMDIF only; or "backtracking"
     "eval_timeout": None,
     "speculative": "auto",
     "chunks_per_worker": 1,
@@ -183,7 +184,9 @@ def minimize(
     method : {"parqnm", "qnmdif"}
         ``"parqnm"``: the parallel quasi-Newton method (central-difference gradient of 2n points
         and a k-point line search, each one batch). ``"qnmdif"``: the sequential baseline
-        (forward differences switching to central, parabolic line search one point at a time).
+        (every point asked for on its own; forward differences switching to central when a
+        direction fails and at the end; a line minimization by safeguarded parabolic
+        interpolation).
     bounds : sequence of (lower, upper) or scipy.optimize.Bounds, optional
         Box bounds; None for an unbounded side. Not with `Parameters` (an `InputError`): they
         carry their bounds.
@@ -210,7 +213,11 @@ def minimize(
         6e-6 central, 1.5e-8 forward), ``fd_floor`` (absolute floor of the step, default
         ``fd_step`` times the parameter's ``scale``, 1 for an array ``x0``: the step of a
         variable is ``fd_step * max(|x|, scale)``), ``line_points`` (8), ``line_range``
-        ((0.25, 2.0)), ``line_refine`` (False), ``eval_timeout`` (seconds per evaluation), and
+        ((0.25, 2.0)), ``line_refine`` (False), ``eval_timeout`` (seconds per evaluation),
+        for QNMDIF ``line_search`` ("parabolic": a line minimization, bracketing the minimum
+        along the direction and closing in on it by safeguarded parabolic interpolation until
+        the estimated directional derivative is 0.1 of its value at the start;
+        "backtracking": back from the unit step to the first sufficient decrease), and
         for PARQNM ``speculative`` ("auto": gradient stencils of the most promising trial points
         go with the line search when the executor has workers to spare; True, False, or a
         number of trial points).
@@ -257,6 +264,11 @@ def minimize(
         )
     if int(opts["line_points"]) < 1:
         raise InputError("option 'line_points' must be at least 1")
+    if opts["line_search"] not in quasi_newton.LINE_SEARCHES:
+        raise InputError(
+            "option 'line_search' must be one of "
+            f"{', '.join(map(repr, quasi_newton.LINE_SEARCHES))}, got {opts['line_search']!r}"
+        )
     with Evaluator(
         fun,
         n,
@@ -284,6 +296,7 @@ def minimize(
             line_refine=bool(opts["line_refine"]),
             speculative=opts["speculative"],
             workers=evaluator.workers,
+            line_search=str(opts["line_search"]),
         )
         algorithm = METHODS[key](x0, lb, ub, settings)
         return drive(

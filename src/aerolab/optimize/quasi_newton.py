@@ -8,10 +8,14 @@ a batch of k trial steps (`linesearch.parallel_grid`). With more workers than th
 need, the gradient stencils of the most promising trials ride along with the line-search batch,
 so the next gradient is already known when one of them wins.
 
-QNMDIF (sequential, after Kennelly's routine): forward differences (n points) until a
-forward-difference direction fails to reduce f, central differences from then on; a sequential
-safeguarded parabolic line search (`linesearch.parabolic`). Convergence is only declared on a
-central-difference gradient.
+QNMDIF (sequential, after Kennelly's routine, which follows Gill and Murray): every evaluation
+is asked for on its own, one point after the other, as on the one processor of the paper's
+baseline. Forward differences (n points) until a forward-difference direction fails to reduce f
+in the line search, central differences (2n points) from then on; the same switch when the run
+stalls on forward differences, and convergence is only declared on a central-difference
+gradient. The line search is a sequential line minimization by safeguarded parabolic
+interpolation (`linesearch.parabolic`), or with ``line_search="backtracking"`` the first
+sufficient decrease (`linesearch.backtracking`).
 
 Bounds are handled by projection: variables held at a bound by the gradient are fixed for the
 step, trial points are clipped into the box, convergence uses the projected gradient.
@@ -45,6 +49,8 @@ class Settings:
     line_refine: bool
     speculative: int | str | bool
     workers: int
+    line_search: str = "parabolic"
+    """QNMDIF's line search: "parabolic" (a line minimization) or "backtracking"."""
     fd_scale: np.ndarray | None = None
     """Typical magnitude of each variable (`Parameter.scale`): the default floor of the
     finite-difference steps is ``fd_step * fd_scale``, so that ``h = fd_step max(|x|, scale)``;
@@ -189,11 +195,19 @@ def qnmdif(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, s: Settings):
         return Outcome(x, f, None, Status.ALL_FAILED, "the objective failed at the starting point")
     central = False
 
+    search = LINE_SEARCHES[s.line_search]
+
     def grad(x, f, central):
         if central:
-            g, _ = yield from gradient.central(x, f, *_fd(s, n, gradient.CENTRAL_STEP), lb, ub)
+            g, _ = yield from one_at_a_time(
+                gradient.central(x, f, *_fd(s, n, gradient.CENTRAL_STEP), lb, ub)
+            )
             return g
-        return (yield from gradient.forward(x, f, *_fd(s, n, gradient.FORWARD_STEP), lb, ub))
+        return (
+            yield from one_at_a_time(
+                gradient.forward(x, f, *_fd(s, n, gradient.FORWARD_STEP), lb, ub)
+            )
+        )
 
     g = yield from grad(x, f, central)
     H = np.eye(n) * _initial_scale(x, g)
@@ -214,7 +228,12 @@ def qnmdif(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, s: Settings):
                 first = True
                 p = _direction(H, g, free)
                 slope = float(g @ p)
-            line = yield from linesearch.parabolic(x, f, slope, p, lb, ub)
+            if search is linesearch.parabolic:
+                rel = gradient.CENTRAL_STEP if central else gradient.FORWARD_STEP
+                h = gradient.steps(x, *_fd(s, n, rel))  # the gradient's own steps
+                line = yield from search(x, f, slope, p, lb, ub, min_step=h)
+            else:
+                line = yield from search(x, f, slope, p, lb, ub)
             if line.q > 0.0:
                 break
             if not central:  # the forward-difference direction failed: switch to central
@@ -235,6 +254,28 @@ def qnmdif(x0: np.ndarray, lb: np.ndarray, ub: np.ndarray, s: Settings):
             central = True  # stalled on forward differences: go on with central ones
             g = yield from grad(x, f, central)
     return Outcome(x, f, g, Status.LIMIT, "maximum number of iterations reached")
+
+
+LINE_SEARCHES = {"parabolic": linesearch.parabolic, "backtracking": linesearch.backtracking}
+"""QNMDIF's line searches, by the name of the ``line_search`` option."""
+
+
+def one_at_a_time(sub):
+    """Run the ask/tell sub-generator ``sub`` asking for one point per batch: each of its
+    batches is asked for row by row, in order, and the values handed back together."""
+    reply = None
+    try:
+        while True:
+            message = sub.send(reply)
+            if isinstance(message, Ask):
+                values = np.empty(len(message.X))
+                for k, row in enumerate(message.X):
+                    values[k] = (yield Ask(row[None, :]))[0]
+                reply = values
+            else:
+                reply = yield message
+    except StopIteration as stop:
+        return stop.value
 
 
 def _single(x):
