@@ -395,3 +395,107 @@ def test_shape_error_measures_the_largest_distance_between_contours():
     assert shape_error(naca("0012"), naca("0015")) == pytest.approx(0.015, abs=2e-4)
     # 2 % camber at 40 % chord on the same thickness
     assert shape_error(naca("2412"), naca("0012")) == pytest.approx(0.02, abs=5e-4)
+
+
+# ----------------------------------------------------------------- batched leading-edge search
+def _arc_nose(n: int, t0: float, tm: float = 1.2) -> Airfoil:
+    """A nose that is an arc about the trailing edge (|P - TE| = 1 for |theta| < t0): the
+    distance has no strict maximum there, Newton meets no maximum, the bracketing search runs."""
+    th = np.linspace(tm, -tm, n)
+    u = np.clip((np.abs(th) - t0) / (tm - t0), 0, 1)
+    r = 1 - u**2 * (3 - 2 * u)
+    return Airfoil(1 - r * np.cos(th), r * np.sin(th), f"arc nose {n}")
+
+
+def _le_sections(n_panels: int) -> list[Airfoil]:
+    """Varied sections with ``n_panels`` panels: symmetric, cambered, thick, 5-digit, reflexed,
+    open and closed trailing edge, CST designs, rotated, moved, scaled, uniform nodes."""
+    codes = ("0012", "2412", "4415", "6409", "0030", "4430", "23012", "23112", "44021")
+    out = [naca(c, n_panels) for c in codes]
+    out += [naca(c, n_panels, closed_te=True) for c in ("0012", "2412", "23015")]
+    p, v = CST.from_airfoil(naca("0012", n_panels), 8)
+    rng = np.random.default_rng(7)
+    X, Y = p.coordinates(v + 0.05 * rng.standard_normal((4, v.size)))
+    cst = [Airfoil(x, y, f"CST {k}") for k, (x, y) in enumerate(zip(X, Y, strict=True))]
+    out += [a.repanel(n_panels) for a in cst]
+    base = naca("2412", n_panels)
+    out += [base.rotate(a) for a in (10.0, -30.0, 90.0, 170.0)]
+    out += [Airfoil(3.0 * base.x - 7.0, 3.0 * base.y + 2.0, "moved"), base.scale(1e-3)]
+    out += [naca("4415", 40).repanel(n_panels, spacing="uniform")]
+    return out
+
+
+@pytest.mark.parametrize("n_panels", [16, 100, 160])
+def test_batched_leading_edges_equal_the_per_airfoil_search(n_panels):
+    from aerolab.airfoil.geometry import leading_edge_arrays
+
+    foils = _le_sections(n_panels)
+    X, Y = np.stack([a.x for a in foils]), np.stack([a.y for a in foils])
+    arc, point = leading_edge_arrays(X, Y)
+    for a, s, p in zip(foils, arc, point, strict=True):
+        ref = Airfoil(a.x, a.y)  # a fresh object: its own spline and Newton search
+        size = np.ptp(a.x) + np.ptp(a.y)
+        assert abs(s - ref.le_arc) <= 1e-12 * ref.arc_length[-1], a.name
+        np.testing.assert_allclose(p, ref.le_point, rtol=0, atol=1e-12 * size, err_msg=a.name)
+    # NACA 0012: the leading edge at the origin, the nose node
+    k = [a.name for a in foils].index("NACA 0012")
+    np.testing.assert_allclose(point[k], [0.0, 0.0], atol=1e-12)
+
+
+def test_batched_leading_edges_with_the_bracketing_fallback_in_the_batch():
+    from aerolab.airfoil import geometry
+    from aerolab.airfoil.geometry import leading_edge_arrays
+
+    calls = []
+    search = geometry._le_search
+
+    def spy(*args):
+        calls.append(1)
+        return search(*args)
+
+    noses = [_arc_nose(101, 0.5), _arc_nose(101, 0.3)]
+    sections = [naca("2412", 100), naca("0012", 100).rotate(20.0), *noses]
+    X, Y = np.stack([a.x for a in sections]), np.stack([a.y for a in sections])
+    geometry._le_search = spy
+    try:
+        arc, point = leading_edge_arrays(X, Y)
+    finally:
+        geometry._le_search = search
+    assert len(calls) == 2  # the two arc noses, not the sections
+    for a, s, p in zip(sections, arc, point, strict=True):
+        ref = Airfoil(a.x, a.y)
+        assert abs(s - ref.le_arc) <= 1e-12 * ref.arc_length[-1]
+        np.testing.assert_allclose(p, ref.le_point, atol=1e-12)
+
+
+def test_spline_coefficients_are_scipys_cubic_spline():
+    from scipy.interpolate import CubicSpline
+
+    from aerolab.airfoil.geometry import spline_coefficients
+
+    rng = np.random.default_rng(3)
+    S = np.cumsum(rng.uniform(0.01, 1.0, (5, 12)), axis=1)
+    V = rng.standard_normal((3, 5, 12))
+    C = spline_coefficients(S, V)
+    assert C.shape == (4, 3, 5, 11)
+    for row in range(5):
+        ref = CubicSpline(S[row], V[:, row].T).c  # (4, 11, 3)
+        np.testing.assert_allclose(C[:, :, row], ref.transpose(0, 2, 1), rtol=1e-12, atol=1e-12)
+
+
+def test_leading_edges_keep_what_they_find_and_group_node_counts():
+    from aerolab.airfoil.geometry import leading_edges
+
+    foils = [naca("2412", 60), naca("0012", 100), naca("4415", 60).rotate(5.0)]
+    fresh = [Airfoil(a.x, a.y, a.name) for a in foils]
+    points = leading_edges(fresh)
+    for a, f, p in zip(foils, fresh, points, strict=True):
+        assert "_splines" not in f.__dict__  # no per-airfoil spline was built
+        np.testing.assert_allclose(f.le_point, p, atol=0)
+        assert abs(f.le_arc - a.le_arc) <= 1e-12 and np.allclose(p, a.le_point, atol=1e-12)
+        assert "_splines" not in f.__dict__  # both kept on the airfoil
+    np.testing.assert_allclose(leading_edges(fresh), points, atol=0)  # from the cache
+    x, y = foils[0].x.copy(), foils[0].y.copy()
+    x[7], y[7] = x[6], y[6]
+    with pytest.raises(InputError, match="'bad'.*consecutive nodes coincide"):
+        leading_edges([foils[1], Airfoil(x, y, "bad")])

@@ -381,3 +381,45 @@ def test_a_contour_without_thickness_is_refused():
     with pytest.raises(InputError, match="airfoil 'line' encloses an area of .* no thickness"):
         analyze(line, 2.0)
     assert analyze(naca("0001"), 2.0).success  # 1 % thick: a section
+
+
+# ----------------------------------------------------------------------------- issue 10, part 7
+def test_analyze_of_new_airfoils_in_one_call_equals_one_by_one_and_the_spline_search(kt):
+    # analyze finds the leading edges of a whole batch at once (geometry.leading_edge_arrays);
+    # every number equals analyze one airfoil at a time and a solve whose chord and quarter-chord
+    # point come from each airfoil's own spline search (Airfoil.le_point)
+    sections = [naca(c, 100) for c in ("0012", "2412", "4415", "0030", "23012", "23112")]
+    sections += [naca("2412", 100, closed_te=True), naca("4415", 100).rotate(12.0)]
+    sections += [naca("2412", 60), naca("0012", 60).rotate(-8.0), kt.airfoil(100)[0]]
+    alphas = [0.0, 4.0]
+
+    def fresh():
+        return [Airfoil(a.x, a.y, a.name) for a in sections]
+
+    new = fresh()
+    batch = analyze(new, alphas)
+    assert all("_splines" not in a.__dict__ for a in new)  # no per-airfoil spline built
+    for a, res, one in zip(sections, batch, fresh(), strict=True):
+        single = analyze(one, alphas)
+        for name in ("cl", "cm", "cp", "gamma"):
+            np.testing.assert_allclose(getattr(res, name), getattr(single, name), atol=1e-12)
+        assert res.chord_angle_deg == single.chord_angle_deg
+        ref = Airfoil(a.x, a.y)  # its own contour spline and Newton search
+        le, te = ref.le_point, ref.te_point
+        chord = float(np.hypot(*(te - le)))
+        cl, cm, cp, _ = solve_arrays(a.x, a.y, alphas, chord=chord, xref=le + 0.25 * (te - le))
+        np.testing.assert_allclose(res.cl, cl[0], atol=1e-12)
+        np.testing.assert_allclose(res.cm, cm[0], atol=1e-12)
+        np.testing.assert_allclose(res.cp, cp[0], atol=1e-12)
+    # the Karman-Trefftz section's CL against the exact circulation (2 Gamma / c), to 1 %
+    kt_res = batch[-1]
+    exact = 2 * kt.circulation(np.radians(4.0)) / sections[-1].chord
+    assert kt_res.cl[1] == pytest.approx(exact, rel=1e-2)
+
+
+def test_analyze_refuses_coincident_consecutive_nodes_as_the_solver_does():
+    a = naca("2412", 40)
+    x, y = a.x.copy(), a.y.copy()
+    x[5], y[5] = x[4], y[4]
+    with pytest.raises(EvaluationError, match="two consecutive nodes coincide"):
+        analyze([naca("0012", 40), Airfoil(x, y, "repeated node")], 2.0)

@@ -7,11 +7,13 @@ normalized, otherwise in whatever unit the coordinates carry (SI metres by conve
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.linalg import lapack
 from scipy.optimize import minimize_scalar
 
 from aerolab.errors import InputError
@@ -101,6 +103,220 @@ def _cubic(spline: CubicSpline, t: float) -> tuple[np.ndarray, np.ndarray, np.nd
         (3.0 * c0 * d + 2.0 * c1) * d + c2,
         6.0 * c0 * d + 2.0 * c1,
     )
+
+
+#: Newton's iterations in the leading-edge search, and its step tolerance in perimeters.
+_LE_ITERATIONS = 30
+_LE_TOL = 1e-13
+
+
+def _le_search(s: np.ndarray, contour: CubicSpline, x: np.ndarray, y: np.ndarray) -> float:
+    """Arc length of the contour spline's point farthest from the trailing-edge midpoint.
+
+    Newton on ``d/ds |P(s) - TE|^2 / 2 = (P - TE) . P' = 0`` from the farthest node, kept within
+    two nodes of it; a bounded scalar search over that bracket where Newton meets a point that is
+    no maximum of the distance or does not converge.
+    """
+    te = 0.5 * np.array([x[0] + x[-1], y[0] + y[-1]])
+    i = int(np.argmax(np.hypot(x - te[0], y - te[1])))
+    lo, hi = s[max(i - 2, 0)], s[min(i + 2, len(s) - 1)]
+    t = float(s[i])
+    for _ in range(_LE_ITERATIONS):
+        p, p1, p2 = _cubic(contour, t)
+        r = p - te
+        g = float(r @ p1)
+        h = float(p1 @ p1 + r @ p2)
+        if not h < 0:  # not a maximum of the distance: use the bracketing search
+            break
+        step = -g / h
+        t = min(max(t + step, lo), hi)
+        if abs(step) <= _LE_TOL * s[-1]:
+            return t
+    res = minimize_scalar(
+        lambda t: -float(np.hypot(*(contour(t) - te))),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-12 * max(s[-1], 1e-300)},
+    )
+    return float(res.x)
+
+
+def spline_coefficients(S: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """Piece coefficients of many not-a-knot cubic splines through points ``V`` at knots ``S``.
+
+    Parameters
+    ----------
+    S : ndarray, shape (g, n)
+        Knots of each spline, strictly increasing along each row, ``n >= 4``.
+    V : ndarray, shape (d, g, n)
+        Values at the knots (``d`` coordinates of ``g`` splines).
+
+    Returns
+    -------
+    ndarray, shape (4, d, g, n - 1)
+        On piece ``k`` (knots ``k`` to ``k + 1``), ``v(s) = ((c0 t + c1) t + c2) t + c3`` with
+        ``t = s - S[k]``: SciPy's `CubicSpline` (``bc_type="not-a-knot"``) on each row.
+
+    Notes
+    -----
+    The knot slopes of every spline solve one tridiagonal system; the ``g`` systems go into one
+    of ``g n`` rows without coupling between them, solved in one LAPACK ``gtsv`` call (the
+    routine SciPy's own solve of one spline calls): each block's rows, elimination and pivots
+    are those of the single spline, so the coefficients agree with `CubicSpline`'s to the last
+    bits.
+    """
+    S = np.asarray(S, dtype=float)
+    V = np.asarray(V, dtype=float)
+    dim, g, n = V.shape
+    dx = np.diff(S, axis=1)
+    slope = np.diff(V, axis=2) / dx
+    d0 = (S[:, 2] - S[:, 0])[:, None]
+    d1 = (S[:, -1] - S[:, -3])[:, None]
+    diag = np.empty((g, n))
+    diag[:, 0] = dx[:, 1]
+    diag[:, 1:-1] = 2 * (dx[:, :-1] + dx[:, 1:])
+    diag[:, -1] = dx[:, -2]
+    upper = np.zeros((g, n))  # the last of each row would couple to the next spline: none
+    upper[:, :1] = d0
+    upper[:, 1:-1] = dx[:, :-1]
+    lower = np.zeros((g, n))
+    lower[:, :-2] = dx[:, 1:]
+    lower[:, -2:-1] = d1
+    b = np.empty((dim, g, n))
+    b[..., 1:-1] = 3 * (dx[:, 1:] * slope[..., :-1] + dx[:, :-1] * slope[..., 1:])
+    b[..., :1] = (
+        (dx[:, :1] + 2 * d0) * dx[:, 1:2] * slope[..., :1] + dx[:, :1] ** 2 * slope[..., 1:2]
+    ) / d0
+    b[..., -1:] = (
+        dx[:, -1:] ** 2 * slope[..., -2:-1] + (2 * d1 + dx[:, -1:]) * dx[:, -2:-1] * slope[..., -1:]
+    ) / d1
+    # b.reshape(dim, -1).T: the right-hand sides as the columns of a Fortran-ordered array
+    *_, sol, info = lapack.dgtsv(
+        lower.ravel()[:-1], diag.ravel(), upper.ravel()[:-1], b.reshape(dim, -1).T, 1, 1, 1, 1
+    )
+    if info != 0:
+        raise np.linalg.LinAlgError("spline slopes: singular system")
+    m = sol.T.reshape(dim, g, n)
+    t = (m[..., :-1] + m[..., 1:] - 2 * slope) / dx
+    return np.stack([t / dx, (slope - m[..., :-1]) / dx - t, m[..., :-1], V[..., :-1]])
+
+
+def leading_edge_arrays(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Leading edges of ``g`` contours with the same node count, all at once.
+
+    Parameters
+    ----------
+    X, Y : ndarray, shape (g, n)
+        Contours in Selig order, ``n >= 4``, no two consecutive nodes at the same point.
+
+    Returns
+    -------
+    arc : ndarray, shape (g,)
+        Arc-length position of each leading edge on its contour spline (`Airfoil.le_arc`).
+    point : ndarray, shape (g, 2)
+        The leading-edge points (`Airfoil.le_point`).
+
+    Raises
+    ------
+    InputError
+        Two consecutive nodes of a contour at the same point.
+
+    Notes
+    -----
+    The search of `Airfoil.le_arc` (Newton from the node farthest from the trailing-edge
+    midpoint, within two nodes of it) on arrays: the splines' coefficients in one batched solve
+    (`spline_coefficients`), then each Newton step on every contour not yet converged at once.
+    A contour on which Newton would stop (a point that is no maximum of the distance, or no
+    convergence) gets the per-contour search, bracketing fallback included. The answers equal
+    `Airfoil.le_arc` and `Airfoil.le_point` to rounding (tests: 1e-12).
+    """
+    V = np.stack([np.atleast_2d(X), np.atleast_2d(Y)]).astype(float, copy=False)
+    _, g, n = V.shape
+    S = np.zeros((g, n))
+    np.cumsum(np.hypot(*np.diff(V, axis=2)), axis=1, out=S[:, 1:])
+    if np.any(S[:, 1:] <= S[:, :-1]):
+        raise InputError("leading edge: two consecutive nodes of a contour coincide")
+    C = spline_coefficients(S, V)
+    te = 0.5 * (V[..., 0] + V[..., -1])  # (2, g)
+    rows = np.arange(g)
+    i = np.argmax(np.hypot(*(V - te[..., None])), axis=1)
+    lo, hi = S[rows, np.maximum(i - 2, 0)], S[rows, np.minimum(i + 2, n - 1)]
+    tol = _LE_TOL * S[:, -1]
+    t = S[rows, i]
+    arc = np.full(g, np.nan)
+    active = rows
+
+    def piece(idx: np.ndarray, at: np.ndarray):
+        """Coefficients ``(4, 2, m)`` of the pieces holding ``at`` (as `_cubic`), and the
+        offsets ``at`` minus their first knots."""
+        k = np.clip(np.sum(S[idx] < at[:, None], axis=1) - 1, 0, n - 2)
+        return C[:, :, idx, k], at - S[idx, k]
+
+    for _ in range(_LE_ITERATIONS):
+        if active.size == 0:
+            break
+        ta = t[active]
+        (c0, c1, c2, c3), d = piece(active, ta)
+        r = ((c0 * d + c1) * d + c2) * d + c3 - te[:, active]
+        p1 = (3.0 * c0 * d + 2.0 * c1) * d + c2
+        p2 = 6.0 * c0 * d + 2.0 * c1
+        grad = r[0] * p1[0] + r[1] * p1[1]
+        h = p1[0] * p1[0] + p1[1] * p1[1] + (r[0] * p2[0] + r[1] * p2[1])
+        newton = h < 0  # elsewhere: not a maximum of the distance, the per-contour search
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = -grad / h
+        ta = np.minimum(np.maximum(ta + step, lo[active]), hi[active])
+        t[active] = ta
+        done = newton & (np.abs(step) <= tol[active])
+        arc[active[done]] = ta[done]
+        active = active[newton & ~done]
+    point = np.full((g, 2), np.nan)
+    found = np.flatnonzero(np.isfinite(arc))
+    (c0, c1, c2, c3), d = piece(found, arc[found])
+    point[found] = (((c0 * d + c1) * d + c2) * d + c3).T
+    for row in np.flatnonzero(~np.isfinite(arc)):  # the per-contour search, as Airfoil.le_arc
+        contour = CubicSpline(S[row], V[:, row].T)
+        arc[row] = _le_search(S[row], contour, V[0, row], V[1, row])
+        point[row] = contour(arc[row])
+    return arc, point
+
+
+def leading_edges(airfoils: Sequence[Airfoil]) -> np.ndarray:
+    """The leading-edge points of many airfoils, shape ``(g, 2)``, found in batches.
+
+    Airfoils with the same node count whose leading edge is not known yet go through
+    `leading_edge_arrays` together; each keeps what was found (its `Airfoil.le_arc` and
+    `Airfoil.le_point` then cost nothing). The points equal `Airfoil.le_point` to rounding.
+
+    Raises
+    ------
+    InputError
+        An airfoil with two consecutive nodes at the same point (no contour spline).
+    """
+    foils = list(airfoils)
+    out = np.empty((len(foils), 2))
+    groups: dict[int, list[int]] = {}
+    for k, a in enumerate(foils):
+        cached = a.__dict__.get("_le_point")
+        if cached is not None:
+            out[k] = cached
+        else:
+            groups.setdefault(a.n_points, []).append(k)
+    for ks in groups.values():
+        X = np.stack([foils[k].x for k in ks])
+        Y = np.stack([foils[k].y for k in ks])
+        try:
+            arc, point = leading_edge_arrays(X, Y)
+        except InputError:
+            bad = next(k for k in ks if np.any(np.diff(foils[k].arc_length) <= 0))
+            raise InputError(
+                f"airfoil {foils[bad].name!r}: two consecutive nodes coincide (no contour spline)"
+            ) from None
+        out[ks] = point
+        for k, s_le, p in zip(ks, arc, point, strict=True):
+            object.__setattr__(foils[k], "_le", float(s_le))
+            object.__setattr__(foils[k], "_le_point", _readonly(p))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,43 +420,25 @@ class Airfoil:
         """Arc-length position of the leading edge on the contour spline.
 
         The leading edge is the spline point farthest from the trailing-edge midpoint (where the
-        contour tangent is perpendicular to the chord line, as XFOIL's LEFIND).
+        contour tangent is perpendicular to the chord line, as XFOIL's LEFIND). `leading_edges`
+        finds it for many airfoils at once (the same point to rounding) and keeps it on each.
         """
         if np.isfinite(self._le):
             return self._le
         s, contour = self._spline()
-        te = self.te_point
-        i = int(np.argmax(np.hypot(self.x - te[0], self.y - te[1])))
-        lo, hi = s[max(i - 2, 0)], s[min(i + 2, len(s) - 1)]
-        # Newton on d/ds |P(s) - TE|^2 / 2 = (P - TE) . P' = 0 from the farthest node
-        t = float(s[i])
-        for _ in range(30):
-            p, p1, p2 = _cubic(contour, t)
-            r = p - te
-            g = float(r @ p1)
-            h = float(p1 @ p1 + r @ p2)
-            if not h < 0:  # not a maximum of the distance: use the bracketing search
-                break
-            step = -g / h
-            t = min(max(t + step, lo), hi)
-            if abs(step) <= 1e-13 * s[-1]:
-                object.__setattr__(self, "_le", t)
-                return t
-        res = minimize_scalar(
-            lambda t: -float(np.hypot(*(contour(t) - te))),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": 1e-12 * max(s[-1], 1e-300)},
-        )
-        le = float(res.x)
+        le = _le_search(s, contour, self.x, self.y)
         object.__setattr__(self, "_le", le)
         return le
 
     @property
     def le_point(self) -> np.ndarray:
         """Leading-edge point on the contour spline."""
-        _, contour = self._spline()
-        return np.asarray(contour(self.le_arc), dtype=float)
+        cached = self.__dict__.get("_le_point")
+        if cached is None:
+            _, contour = self._spline()
+            cached = _readonly(contour(self.le_arc))
+            object.__setattr__(self, "_le_point", cached)  # the shape never changes
+        return cached
 
     @property
     def le_index(self) -> int:

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from aerolab.airfoil.geometry import Airfoil, signed_area
+from aerolab.airfoil.geometry import Airfoil, leading_edges
 from aerolab.errors import EvaluationError, InputError
 from aerolab.results import Result, Status
 from aerolab.serialize import to_jsonable
@@ -205,10 +205,17 @@ class PanelResult(Result):
 def chord_angle(x: np.ndarray, y: np.ndarray) -> float:
     """Nose-up angle in degrees, to the x axis, of the line from the node of smallest x (the
     leading edge of the model's range) to the midpoint of the first and last nodes."""
-    k = int(np.argmin(x))
-    dx = 0.5 * (x[0] + x[-1]) - x[k]
-    dy = 0.5 * (y[0] + y[-1]) - y[k]
-    return float(np.degrees(np.arctan2(-dy, dx)))
+    return float(chord_angles(x, y)[0])
+
+
+def chord_angles(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """`chord_angle` of each contour of ``X, Y``, shape ``(g, N)`` (or ``(N,)``): ``(g,)``."""
+    X, Y = np.atleast_2d(X), np.atleast_2d(Y)
+    k = np.argmin(X, axis=1)
+    rows = np.arange(X.shape[0])
+    dx = 0.5 * (X[:, 0] + X[:, -1]) - X[rows, k]
+    dy = 0.5 * (Y[:, 0] + Y[:, -1]) - Y[rows, k]
+    return np.degrees(np.arctan2(-dy, dx))
 
 
 def _angle_in_range(alpha_deg: np.ndarray) -> np.ndarray:
@@ -564,19 +571,25 @@ def analyze(
     for ks in groups.values():
         X = np.stack([foils[k].x for k in ks])
         Y = np.stack([foils[k].y for k in ks])
-        le = np.stack([foils[k].le_point for k in ks])  # one spline search per airfoil
-        te = np.stack([foils[k].te_point for k in ks])
+        step = np.hypot(np.diff(X, axis=1), np.diff(Y, axis=1))
+        if not np.all(step > 0):
+            raise EvaluationError("panel solver: two consecutive nodes coincide")
+        # the leading edges of the whole group in one batched search (kept on each airfoil)
+        le = leading_edges([foils[k] for k in ks])
+        te = 0.5 * np.column_stack([X[:, 0] + X[:, -1], Y[:, 0] + Y[:, -1]])
         chord = np.hypot(*(te - le).T)
-        for k, c in zip(ks, chord, strict=True):
-            area = abs(signed_area(foils[k].x, foils[k].y))
-            if not area >= MIN_AREA * c * c:
-                raise InputError(
-                    f"analyze: airfoil {foils[k].name!r} encloses an area of {area / c**2:.2g} "
-                    f"chord^2 (at least {MIN_AREA:g} needed): it has no thickness, and the sheets "
-                    "of its two surfaces would fall on each other"
-                )
+        area = 0.5 * np.abs(np.sum(X * _next(Y) - _next(X) * Y, axis=1))  # shoelace
+        thin = np.flatnonzero(~(area >= MIN_AREA * chord * chord))
+        if thin.size:
+            row = int(thin[0])
+            a, c = foils[ks[row]], chord[row]
+            raise InputError(
+                f"analyze: airfoil {a.name!r} encloses an area of {area[row] / c**2:.2g} "
+                f"chord^2 (at least {MIN_AREA:g} needed): it has no thickness, and the sheets "
+                "of its two surfaces would fall on each other"
+            )
         xref = le + 0.25 * (te - le)
-        incidence = [chord_angle(foils[k].x, foils[k].y) for k in ks]
+        incidence = chord_angles(X, Y)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             cl, cm, cp, gam = solve_arrays(X, Y, alphas, mach, chord, xref)
         for row, k in enumerate(ks):
