@@ -1,9 +1,12 @@
 """Airfoil benchmark: the panel solver against XFOIL, and inverse design with PARQNM.
 
 1. Time per new geometry, 50 different NACA 4-digit sections with 160 panels, inviscid, alpha 4:
-   XFOIL inside one running process (the time of 50 geometries minus that of one, over 49)
-   against the panel solver one geometry per call and all 50 in one batched call. Anchor: XFOIL
-   about 4 ms per new geometry. Goal: panel at most 1/4 of XFOIL's time single, 1/20 batched.
+   XFOIL inside one running process (the time of 50 geometries minus that of one, over 49) and
+   xfoil.sweep() on 2 threads (one XFOIL process a geometry, on the machine's cores), against the
+   panel solver one geometry per call and all 50 in one batched call. Anchor: XFOIL about 4 ms
+   per new geometry. Goals: the solve at most 1/4 of XFOIL's time single, 1/20 batched;
+   analyze() on 50 new Airfoil objects in one call at most 1/20 of xfoil.sweep()'s time a
+   geometry (issue 10). ``--speed`` runs this part alone.
 2. Inverse design NACA 0012 -> Cp of NACA 2412 at alpha 4, 16 CST variables, panel solver (target
    shape: the CST-8 fit of NACA 2412, whose Cp a CST-8 design can match exactly). Anchor: XFOIL
    inside SciPy's BFGS about 3500 evaluations and 29 s to rms dCp 2.5e-3. Goal: rms dCp <= 1e-3
@@ -12,8 +15,8 @@
    faster), and with 2n = 32 workers, each XFOIL run given the latency of a remote node, against
    QNMDIF (goal: at most 0.3 of its wall time). Each run stops at rms dCp 1e-3.
 
-Run: ``.venv/bin/python benchmarks/bench_airfoil.py [--quick]``; writes the "airfoil" section
-of docs/benchmarks.md.
+Run: ``.venv/bin/python benchmarks/bench_airfoil.py [--quick] [--speed]``; writes the "airfoil"
+section of docs/benchmarks.md (``--speed``: only its time per new geometry).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import machine, table, write_section  # noqa: E402
+from _common import DOC, machine, table, write_section  # noqa: E402
 
 from aerolab.airfoil import Airfoil, analyze, naca, xfoil  # noqa: E402
 from aerolab.airfoil.inverse import (  # noqa: E402
@@ -58,14 +61,24 @@ def best_of(fn, repeats: int) -> float:
 
 
 # ----------------------------------------------------------------------------- 1. solver speed
+SPEED_HEADERS = ["solver", "ms per geometry", "/ XFOIL new geometry", "/ XFOIL sweep", "goal"]
+XFOIL_THREADS = 2  # xfoil.sweep's threads, each waiting on its own XFOIL process
+
+
+def _call(fn):
+    return fn()
+
+
 def _interleaved_best(cases: dict, repeats: int) -> dict:
     """The best time of each case over ``repeats`` rounds, every round running every case once,
-    so that a slow spell of the shared machine falls on all of them alike."""
+    so that a slow spell of the shared machine falls on all of them alike. A case is a callable,
+    or a pair ``(setup, run)`` whose ``run(setup())`` alone is timed (new objects each round)."""
     best = dict.fromkeys(cases, np.inf)
     for _ in range(repeats):
-        for name, fn in cases.items():
+        for name, case in cases.items():
+            fn, arg = (case[1], case[0]()) if isinstance(case, tuple) else (_call, case)
             t0 = time.perf_counter()
-            fn()
+            fn(arg)
             best[name] = min(best[name], time.perf_counter() - t0)
     return best
 
@@ -73,74 +86,110 @@ def _interleaved_best(cases: dict, repeats: int) -> dict:
 def solver_speed(repeats: int):
     codes = [f"{m}{p}{t:02d}" for m in (0, 1, 2, 3, 4) for p in (2, 4) for t in (9, 11, 12, 15, 18)]
     foils = [naca(c, 160) for c in codes]
-    assert len(foils) == 50 and len({f.name for f in foils}) == 50
+    n = len(foils)
+    assert n == 50 and len({f.name for f in foils}) == 50
     threads = default_threads()
     X = np.stack([f.x for f in foils])
     Y = np.stack([f.y for f in foils])
 
-    def fresh():  # new Airfoil objects: each finds its leading edge again
+    def fresh():  # new Airfoil objects, made outside the timing: each finds its leading edge
         return [Airfoil(f.x, f.y, f.name) for f in foils]
+
+    # warm-up, outside every timing: the compiled kernels load (or compile), the solver's
+    # threads start, the XFOIL library and first processes start
+    t0 = time.perf_counter()
+    analyze(fresh()[: 2 * threads * 4], 4.0)
+    warm_panel = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    xfoil.sweep(foils[:XFOIL_THREADS], [4.0], executor=XFOIL_THREADS)
+    warm_xfoil = time.perf_counter() - t0
 
     cases = {
         "xfoil one": lambda: xfoil.run_many(foils[:1], [4.0]),
         "xfoil fifty": lambda: xfoil.run_many(foils, [4.0]),
-        "fresh": fresh,
-        "analyze single": lambda: [analyze(f, 4.0) for f in fresh()],
-        "analyze batched": lambda: analyze(fresh(), 4.0),
+        "xfoil sweep": lambda: xfoil.sweep(foils, [4.0], executor=XFOIL_THREADS),
+        "analyze single": (fresh, lambda fs: [analyze(f, 4.0) for f in fs]),
+        "analyze batched": (fresh, lambda fs: analyze(fs, 4.0)),
         "raw single": lambda: [solve_arrays(x, y, 4.0) for x, y in zip(X, Y, strict=True)],
         "raw one thread": lambda: solve_arrays(X, Y, 4.0, threads=1),
         "raw batched": lambda: solve_arrays(X, Y, 4.0),
     }
     t = _interleaved_best(cases, repeats)
     one = t["xfoil one"]
-    x_new = (t["xfoil fifty"] - one) / 49
-    per = {k: v / 50 for k, v in t.items()}
-    single = per["analyze single"] - per["fresh"]
-    batched = per["analyze batched"] - per["fresh"]
+    x_new = (t["xfoil fifty"] - one) / (n - 1)
+    per = {k: v / n for k, v in t.items()}
+    sweep = per["xfoil sweep"]
     ref = xfoil.run_many(foils, [4.0])
     ours = analyze(foils, 4.0)
     conv = [r.converged[0] for r in ref]
     dcl = max(abs(o.cl - r.cl[0]) for o, r, c in zip(ours, ref, conv, strict=True) if c)
+
+    def row(label, seconds, goal="-"):
+        return [label, seconds * 1e3, seconds / x_new, seconds / sweep, goal]
+
     rows = [
-        ["XFOIL, one process per geometry", one * 1e3, one / x_new, "-"],
-        ["XFOIL, new geometry in a running process", x_new * 1e3, 1.0, "anchor 4 ms"],
-        [
-            "panel, solve_arrays() one per call",
-            per["raw single"] * 1e3,
-            per["raw single"] / x_new,
-            "<= 0.25",
-        ],
-        [
-            "panel, solve_arrays() 50 in one call, 1 thread",
-            per["raw one thread"] * 1e3,
-            per["raw one thread"] / x_new,
-            "-",
-        ],
-        [
-            f"panel, solve_arrays() 50 in one call, {threads} threads",
-            per["raw batched"] * 1e3,
-            per["raw batched"] / x_new,
-            "<= 0.05",
-        ],
-        ["panel, analyze() one new Airfoil per call", single * 1e3, single / x_new, "-"],
-        [
-            f"panel, analyze() 50 new Airfoils in one call, {threads} threads",
-            batched * 1e3,
-            batched / x_new,
-            "-",
-        ],
+        row("XFOIL, one process per geometry", one),
+        row("XFOIL, new geometry in a running process", x_new, "anchor 4 ms"),
+        row(f"XFOIL, xfoil.sweep() on {XFOIL_THREADS} threads (a process each)", sweep),
+        row("panel, solve_arrays() one per call", per["raw single"], "<= 0.25 (new geometry)"),
+        row(f"panel, solve_arrays() {n} in one call, 1 thread", per["raw one thread"]),
+        row(
+            f"panel, solve_arrays() {n} in one call, {threads} threads",
+            per["raw batched"],
+            "<= 0.05 (new geometry)",
+        ),
+        row("panel, analyze() one new Airfoil per call", per["analyze single"]),
+        row(
+            f"panel, analyze() {n} new Airfoils in one call, {threads} threads",
+            per["analyze batched"],
+            "<= 0.05 (sweep)",
+        ),
     ]
+    met = per["analyze batched"] <= 0.05 * sweep
     note = (
-        f"XFOIL converged {sum(conv)} of 50; max |CL panel - CL XFOIL| over those: {dcl:.1e}. "
-        "solve_arrays() is the panel solve (coordinates straight in, as inverse design calls "
-        "it); the goals apply to it. analyze() on new Airfoil objects also finds each leading "
-        "edge on the contour spline (for the chord and the quarter-chord point), which takes "
-        "longer than the solve; an Airfoil keeps its leading edge once found. A batched call "
-        f"splits its geometries over {threads} threads (the processors of this machine; 1 "
-        "inside the engine's worker processes); XFOIL runs on one. Every round of the "
-        f"{repeats} ran every row once, and each row keeps its best round."
+        f"XFOIL converged {sum(conv)} of {n}; max |CL panel - CL XFOIL| over those: {dcl:.1e}. "
+        "solve_arrays() is the panel solve on coordinates (as inverse design calls it). "
+        "analyze() gets new Airfoil objects each round (made outside the timing), so it finds "
+        "every leading edge again: one batched search for the whole call "
+        "(`geometry.leading_edge_arrays`). The goal of issue 10 (analyze() on many new "
+        "airfoils in one call at most 1/20 of XFOIL's time a new geometry, both on the "
+        f"machine's cores) compares it with xfoil.sweep() on {XFOIL_THREADS} threads, each "
+        f"running one XFOIL process a geometry: {per['analyze batched'] / sweep:.3f} "
+        f"(**{'met' if met else 'not met'}**). Against a new geometry inside one running XFOIL "
+        f"process, which pays no process start, it is {per['analyze batched'] / x_new:.3f}. "
+        f"A batched call splits its geometries over {threads} threads (the processors of this "
+        "machine; 1 inside the engine's worker processes). Every round of the "
+        f"{repeats} ran every row once, and each row keeps its best round. Warm-up, before "
+        f"every timing: the first analyze() {warm_panel:.2f} s (the compiled kernels loaded "
+        f"and the solver threads started), the first xfoil.sweep() {warm_xfoil:.2f} s."
     )
     return rows, note
+
+
+SPEED_HEADING = (
+    "### Time per new geometry (50 NACA 4-digit sections, 160 panels, inviscid, alpha 4)"
+)
+
+
+def speed_section(rows, note: str, preface: str = "") -> str:
+    """The Markdown of the time-per-new-geometry part of the airfoil section."""
+    return f"{SPEED_HEADING}\n\n{preface}" + table(SPEED_HEADERS, rows) + f"\n{note}\n\n"
+
+
+def write_speed_section(rows, note: str, repeats: int, load_start: float) -> None:
+    """Replace only the time-per-new-geometry part of docs/benchmarks.md's airfoil section (a
+    ``--speed`` run), from its heading to the next heading of the section."""
+    preface = (
+        f"`benchmarks/bench_airfoil.py --speed` on {machine()} (shared with other jobs: load "
+        f"average {load_start:.1f} at the start, {os.getloadavg()[0]:.1f} at the end); best of "
+        f"{repeats} rounds.\n\n"
+    )
+    text = DOC.read_text()
+    begin = text.index("<!-- begin airfoil -->")
+    start = text.index("### Time per new geometry", begin)
+    end = text.index("\n### ", start) + 1
+    DOC.write_text(text[:start] + speed_section(rows, note, preface) + text[end:])
+    print("wrote the time per new geometry of docs/benchmarks.md")
 
 
 # ----------------------------------------------------------------------------- 2. design
@@ -263,6 +312,11 @@ def xfoil_parallel(latency: float, repeats: int = 3):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, shorter latency")
+    parser.add_argument(
+        "--speed",
+        action="store_true",
+        help="only the time per new geometry (rewrites only that part of docs/benchmarks.md)",
+    )
     args = parser.parse_args()
     if not xfoil.available():
         sys.exit("xfoil is not installed: run ./install.sh")
@@ -271,7 +325,11 @@ def main() -> None:
     load_start = os.getloadavg()[0]
     t_start = time.perf_counter()
     speed_rows, speed_note = solver_speed(repeats)
-    print(table(["solver", "ms per geometry", "/ XFOIL new geometry", "goal"], speed_rows))
+    print(table(SPEED_HEADERS, speed_rows))
+    print(speed_note)
+    if args.speed:
+        write_speed_section(speed_rows, speed_note, repeats, load_start)
+        return
     d_rows, d_met = design_runs(args.quick)
     d_table = table(
         ["run", "evaluations", f"evals to rms {GOAL:g}", "wall time [s]", "rms dCp"], d_rows
@@ -292,10 +350,8 @@ def main() -> None:
         "so absolute times are inflated and noisy; each ratio "
         "compares runs of the same script minutes apart. Times are the best of "
         f"{repeats} repeats where repeated.\n\n"
-        "### Time per new geometry (50 NACA 4-digit sections, 160 panels, inviscid, alpha 4)\n\n"
-        + table(["solver", "ms per geometry", "/ XFOIL new geometry", "goal"], speed_rows)
-        + f"\n{speed_note}\n\n"
-        "### Inverse design NACA 0012 -> Cp of NACA 2412, alpha 4, 16 CST variables (panel)\n\n"
+        + speed_section(speed_rows, speed_note)
+        + "### Inverse design NACA 0012 -> Cp of NACA 2412, alpha 4, 16 CST variables (panel)\n\n"
         + d_table
         + "\nAnchor: XFOIL in SciPy's BFGS, about 3500 evaluations and 29 s to rms dCp 2.5e-3. "
         "Goal (PARQNM): rms dCp <= 1e-3 in <= 800 evaluations and <= 3 s: "
