@@ -22,7 +22,9 @@ with bounds and units) in the parameterization's own variables, whatever the opt
 
 from __future__ import annotations
 
+import re
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,7 +33,7 @@ import numpy as np
 
 from aerolab.airfoil import xfoil
 from aerolab.airfoil.files import MAX_POINTS, checked_contour, read_lines
-from aerolab.airfoil.geometry import Airfoil
+from aerolab.airfoil.geometry import Airfoil, shape_error
 from aerolab.airfoil.panel import solve_arrays
 from aerolab.airfoil.parameterization import Parameterization, parse_spec
 from aerolab.errors import EvaluationError, InputError
@@ -114,6 +116,61 @@ def _check_cp_numbers(path: Path, rows: np.ndarray, sizes: list[int]) -> None:
     )
 
 
+_ALPHA_RE = re.compile(
+    r"\b(?:alpha|alfa)\b\s*(?:\(deg\)|\[deg\])?\s*[=:]?\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)",
+    re.IGNORECASE,
+)
+
+
+def header_alpha(text: str) -> float | None:
+    """The angle of attack a comment or title line names, or None.
+
+    Accepted: the word ``alpha`` or ``alfa`` (any case; XFOIL spells it ``Alfa``), optionally
+    ``(deg)`` or ``[deg]``, optionally ``=`` or ``:``, then a number, in degrees: ``# alpha = 4``,
+    ``# Alfa = 4.000``, ``# alpha: -2.5``, ``# x Cp  target NACA 2412, alpha 4 deg``.
+    """
+    m = _ALPHA_RE.search(text)
+    return float(m.group(1)) if m else None
+
+
+def _file_alpha(path: Path, lines: list[str], alpha_deg: float | None) -> float:
+    """The angle of a Cp file: ``alpha_deg`` and the one its comment or title lines name (lines
+    starting with ``#``, and the non-numeric lines before the first number), checked to agree."""
+    found: list[tuple[int, float]] = []
+    data = False
+    for number, raw in enumerate(lines, start=1):
+        line = raw.strip()
+        is_text = line.startswith("#")
+        if not is_text and line and not data:
+            try:
+                [float(v) for v in line.replace(",", " ").split()]
+                data = True
+            except ValueError:
+                is_text = True
+        if is_text:
+            a = header_alpha(line)
+            if a is not None:
+                found.append((number, a))
+    values = sorted({a for _, a in found})
+    if len(values) > 1:
+        where = ", ".join(f"line {n}: {a:g}" for n, a in found)
+        raise InputError(f"{path}: the file names more than one angle of attack ({where})")
+    if alpha_deg is None:
+        if not found:
+            raise InputError(
+                f"{path}: no angle of attack: give it (--alpha) or write it in the file as a "
+                "comment line '# alpha = 4'"
+            )
+        return float(values[0])
+    alpha_deg = float(alpha_deg)
+    if found and abs(values[0] - alpha_deg) > 1e-6:
+        raise InputError(
+            f"{path}, line {found[0][0]}: the file's angle of attack {values[0]:g} deg "
+            f"disagrees with the {alpha_deg:g} deg given"
+        )
+    return alpha_deg
+
+
 @dataclass(frozen=True, eq=False)
 class TargetCp:
     """A target pressure distribution at an angle of attack.
@@ -125,6 +182,10 @@ class TargetCp:
     alpha_deg : float
     mach : float
     name : str
+    shape : Airfoil or None
+        The airfoil whose Cp this is (`from_airfoil`), None for a Cp file. It is not part of the
+        problem's identity (a journal's fingerprint), only of the report: the design takes its
+        trailing-edge gap, and its shape error is reported.
     """
 
     x_upper: np.ndarray
@@ -134,6 +195,7 @@ class TargetCp:
     alpha_deg: float
     mach: float = 0.0
     name: str = "target"
+    shape: Airfoil | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def from_airfoil(
@@ -151,11 +213,17 @@ class TargetCp:
         else:
             raise InputError(f"unknown solver {solver!r}; choose 'panel' or 'xfoil'")
         (xu, cu), (xl, cl) = split_surfaces(x, cp)
-        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), airfoil.name)
+        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), airfoil.name, shape=airfoil)
 
     @classmethod
-    def from_file(cls, path: str | Path, alpha_deg: float, mach: float = 0.0) -> TargetCp:
+    def from_file(
+        cls, path: str | Path, alpha_deg: float | None = None, mach: float = 0.0
+    ) -> TargetCp:
         """Read a target Cp file: ``x Cp`` per line (further columns allowed: Cp is the last).
+
+        The angle of attack is ``alpha_deg``, or the one the file names in a comment or title
+        line (see `header_alpha`: ``# alpha = 4``, ``# alfa: 4``, ``# ... alpha 4 deg`` as
+        `to_file` writes it); given both ways, the two must agree within 1e-6 degrees.
 
         Two layouts are understood:
 
@@ -181,11 +249,13 @@ class TargetCp:
             A file that cannot be read as text (see `aerolab.airfoil.files.read_lines`), a
             line that is not numbers (file and line named), fewer than 10 or more than
             `aerolab.airfoil.files.MAX_POINTS` points, NaN or inf, more than two blocks, a
-            surface with fewer than 3 points, numbers out of the ranges above, or a coordinate
-            file.
+            surface with fewer than 3 points, numbers out of the ranges above, a coordinate
+            file, no angle of attack (neither given nor in the file), or an angle given both
+            ways that disagree.
         """
         path = Path(path)
         lines = read_lines(path, "a target Cp file")
+        alpha_deg = _file_alpha(path, lines, alpha_deg)
         blocks: list[list[tuple[float, float]]] = [[]]
         labels: list[str] = [""]
         rows: list[tuple[int, float, float]] = []  # (line, x, Cp) of every point
@@ -266,17 +336,189 @@ class TargetCp:
         return path
 
 
+#: Weight of the constraint penalty (`Constraints.weight`): ``weight * sum(violation**2)`` is
+#: added to the mismatch, violations in coefficient (CL, CM) or chord (thickness) units.
+CONSTRAINT_WEIGHT = 1e4
+#: A constraint counts as satisfied when violated by at most this (coefficient or chord units).
+CONSTRAINT_TOLERANCE = 1e-3
+
+
+def _bounds(values: Any) -> tuple[float, ...]:
+    """A bound per design point as a tuple of floats (NaN: no bound at that point)."""
+    if values is None:
+        return ()
+    arr = np.atleast_1d(np.asarray([np.nan if v is None else v for v in np.atleast_1d(values)]))
+    return tuple(float(v) for v in arr.astype(float))
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Bounds on the lift and moment coefficients of each design point and on the largest
+    thickness, enforced by a quadratic penalty (see `penalty`).
+
+    Parameters
+    ----------
+    cl_min, cl_max, cm_min, cm_max : float, sequence of float, or None
+        One bound for every design point, or one per point (None or NaN: no bound there). CM is
+        about the quarter chord, nose up; CL and CM are those of the design's solver.
+    min_max_thickness, max_max_thickness : float, optional
+        The largest thickness (chord units, at the mismatch stations and the trailing edge) at
+        least, at most, this.
+    weight : float
+        Penalty weight (`CONSTRAINT_WEIGHT`).
+    """
+
+    cl_min: Any = None
+    cl_max: Any = None
+    cm_min: Any = None
+    cm_max: Any = None
+    min_max_thickness: float | None = None
+    max_max_thickness: float | None = None
+    weight: float = CONSTRAINT_WEIGHT
+
+    def __post_init__(self) -> None:
+        for name in ("cl_min", "cl_max", "cm_min", "cm_max"):
+            b = _bounds(getattr(self, name))
+            if not all(np.isnan(v) or np.isfinite(v) for v in b):
+                raise InputError(f"{name} must be finite numbers, got {getattr(self, name)}")
+            object.__setattr__(self, name, b)
+        for name in ("min_max_thickness", "max_max_thickness"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(v) and 0.0 <= v < 1.0):
+                raise InputError(f"{name} must be a thickness in [0, 1) chords, got {v}")
+        if not (np.isfinite(self.weight) and self.weight > 0):
+            raise InputError(f"the constraint weight must be positive, got {self.weight}")
+
+    def _per_point(self, name: str, m: int) -> np.ndarray:
+        b = getattr(self, name)
+        if not b:
+            return np.full(m, np.nan)
+        if len(b) == 1:
+            return np.full(m, b[0])
+        if len(b) != m:
+            raise InputError(
+                f"{name.replace('_', '-')}: {len(b)} values for {m} design points (give one, "
+                "or one per angle)"
+            )
+        return np.asarray(b, dtype=float)
+
+    def check(self, m: int) -> None:
+        """`InputError` unless every bound has one value or one per point (``m`` points), and
+        no minimum lies above its maximum."""
+        for lo, hi in (("cl_min", "cl_max"), ("cm_min", "cm_max")):
+            a, b = self._per_point(lo, m), self._per_point(hi, m)
+            if np.any(a > b):
+                raise InputError(f"{lo.replace('_', '-')} lies above {hi.replace('_', '-')}")
+        a, b = self.min_max_thickness, self.max_max_thickness
+        if a is not None and b is not None and a > b:
+            raise InputError("min-max-thickness lies above max-max-thickness")
+
+    def violations(self, cl: np.ndarray, cm: np.ndarray, tmax: np.ndarray) -> np.ndarray:
+        """Positive parts of every bound's violation, ``(k, 4 m + 2)`` for ``cl, cm`` of shape
+        ``(k, m)`` and ``tmax`` ``(k,)`` (0 where a bound is absent or met)."""
+        cl, cm = np.atleast_2d(cl), np.atleast_2d(cm)
+        m = cl.shape[1]
+        parts = []
+        for name, value, sign in (
+            ("cl_min", cl, -1.0),
+            ("cl_max", cl, 1.0),
+            ("cm_min", cm, -1.0),
+            ("cm_max", cm, 1.0),
+        ):
+            bound = self._per_point(name, m)[None, :]
+            with np.errstate(invalid="ignore"):
+                parts.append(np.where(np.isnan(bound), 0.0, np.maximum(sign * (value - bound), 0)))
+        t = np.asarray(tmax, dtype=float)[:, None]
+        lo = self.min_max_thickness
+        hi = self.max_max_thickness
+        parts.append(np.zeros_like(t) if lo is None else np.maximum(lo - t, 0.0))
+        parts.append(np.zeros_like(t) if hi is None else np.maximum(t - hi, 0.0))
+        return np.hstack(parts)
+
+    def penalty(self, cl: np.ndarray, cm: np.ndarray, tmax: np.ndarray) -> np.ndarray:
+        """``weight * sum(violation**2)`` per design, ``(k,)``."""
+        return self.weight * np.sum(self.violations(cl, cm, tmax) ** 2, axis=1)
+
+    def report(
+        self, alphas: np.ndarray, cl: np.ndarray, cm: np.ndarray, tmax: float
+    ) -> list[dict[str, Any]]:
+        """One row per bound of one design (``cl``, ``cm`` of shape ``(m,)``): ``quantity``
+        ("cl", "cm", "max_thickness"), ``alpha_deg`` (None for the thickness), ``kind`` ("min" or
+        "max"), ``bound``, ``value``, ``violation`` and ``satisfied`` (violation at most
+        `CONSTRAINT_TOLERANCE`)."""
+        alphas = np.atleast_1d(np.asarray(alphas, dtype=float))
+        m = alphas.size
+        rows: list[dict[str, Any]] = []
+        for name, values in (("cl", np.atleast_1d(cl)), ("cm", np.atleast_1d(cm))):
+            for kind, sign in (("min", -1.0), ("max", 1.0)):
+                for a, b, v in zip(
+                    alphas, self._per_point(f"{name}_{kind}", m), values, strict=True
+                ):
+                    if not np.isnan(b):
+                        rows.append(_constraint_row(name, float(a), kind, b, float(v), sign))
+        for kind, b, sign in (
+            ("min", self.min_max_thickness, -1.0),
+            ("max", self.max_max_thickness, 1.0),
+        ):
+            if b is not None:
+                rows.append(_constraint_row("max_thickness", None, kind, b, float(tmax), sign))
+        return rows
+
+
+def _constraint_row(
+    quantity: str, alpha: float | None, kind: str, bound: float, value: float, sign: float
+) -> dict[str, Any]:
+    violation = max(sign * (value - float(bound)), 0.0)
+    return {
+        "quantity": quantity,
+        "alpha_deg": alpha,
+        "kind": kind,
+        "bound": float(bound),
+        "value": value,
+        "violation": violation,
+        "satisfied": bool(violation <= CONSTRAINT_TOLERANCE),
+    }
+
+
+@dataclass(frozen=True)
+class PointValues:
+    """What one solve of a batch gives at every design point (`CpMismatch.solve`).
+
+    Attributes
+    ----------
+    X, Y : ndarray (k, N)
+        The contours.
+    cp : ndarray (k, m, N)
+        Nodal Cp at each of the ``m`` design points.
+    cl, cm : ndarray (k, m)
+        Lift and quarter-chord moment coefficients.
+    cd : ndarray (k, m) or None
+        Drag coefficients (viscous XFOIL runs only).
+    """
+
+    X: np.ndarray
+    Y: np.ndarray
+    cp: np.ndarray
+    cl: np.ndarray
+    cm: np.ndarray
+    cd: np.ndarray | None = None
+
+
 @dataclass(frozen=True, eq=False)
 class CpMismatch:
     """The inverse-design objective: mean square Cp difference plus a thickness penalty.
 
     Parameters
     ----------
-    target : TargetCp
+    target : TargetCp or sequence of TargetCp
+        One target, or one per design point (each at its own angle of attack, all at one Mach
+        number).
     parameterization : CST, HicksHenne or Preconditioned
     solver : {"panel", "xfoil"}
-        The inviscid panel method (default; a batch is one vectorized solve) or the real XFOIL
-        (inviscid, on the design's own nodes; a batch is one XFOIL process).
+        The inviscid panel method (default; a batch is one vectorized solve, every design
+        point included: each angle is a combination of the same two unit solutions) or the
+        real XFOIL (inviscid, on the design's own nodes; a batch is one XFOIL process, at every
+        angle).
     xs : ndarray
         Common x stations (`stations`).
     min_thickness : float or ndarray
@@ -287,6 +529,13 @@ class CpMismatch:
         Weight of the sum of squared thickness shortfalls.
     xfoil_timeout : float
         Seconds per XFOIL run.
+    weights : sequence of float, optional
+        Weight of each design point in the mismatch (default equal).
+    constraints : Constraints, optional
+        CL, CM and thickness bounds, as a quadratic penalty.
+
+    The mismatch is the weighted mean over the design points of each point's mean square Cp
+    difference at the stations of both surfaces (for one point: its mean square difference).
 
     Calling it with one design vector returns a float; with a ``(k, n)`` batch, a ``(k,)`` array
     (one batched panel solve, or one XFOIL process). A design XFOIL cannot solve raises
@@ -294,13 +543,15 @@ class CpMismatch:
     records the failing design as a failed point.
     """
 
-    target: TargetCp
+    target: TargetCp | tuple[TargetCp, ...]
     parameterization: Parameterization
     solver: str = "panel"
     xs: np.ndarray = field(default_factory=stations)
     min_thickness: float | np.ndarray = 0.0
     penalty: float = 100.0
     xfoil_timeout: float = 30.0
+    weights: tuple[float, ...] | None = None
+    constraints: Constraints | None = None
 
     def __post_init__(self) -> None:
         if self.solver not in ("panel", "xfoil"):
@@ -311,76 +562,161 @@ class CpMismatch:
                 f"min_thickness needs one value or {self.xs.size + 1} (stations and trailing "
                 f"edge), got shape {floor.shape}"
             )
+        if isinstance(self.target, list | tuple):
+            points = tuple(self.target)
+            # one point is kept as itself: the same problem (and journal) as a single target
+            object.__setattr__(self, "target", points[0] if len(points) == 1 else points)
+        points = self.targets
+        if not points or not all(isinstance(p, TargetCp) for p in points):
+            raise InputError("inverse design needs at least one TargetCp")
+        if len({float(p.mach) for p in points}) > 1:
+            raise InputError("every design point needs the same Mach number")
+        if self.weights is not None:
+            w = np.atleast_1d(np.asarray(self.weights, dtype=float))
+            if w.shape != (len(points),) or not np.all(np.isfinite(w)) or np.any(w < 0):
+                raise InputError(
+                    f"weights: {len(points)} non-negative numbers needed (one per design "
+                    f"point), got {self.weights}"
+                )
+            if not w.sum() > 0:
+                raise InputError("weights: at least one design point needs a positive weight")
+            object.__setattr__(self, "weights", tuple(float(v) for v in w))
+        if self.constraints is not None:
+            self.constraints.check(len(points))
+
+    @property
+    def targets(self) -> tuple[TargetCp, ...]:
+        """The design points' targets."""
+        return self.target if isinstance(self.target, tuple) else (self.target,)
+
+    @property
+    def alphas(self) -> np.ndarray:
+        """Angles of attack of the design points, degrees, ``(m,)``."""
+        return np.array([p.alpha_deg for p in self.targets], dtype=float)
+
+    @property
+    def point_weights(self) -> np.ndarray:
+        """Weights of the design points, adding up to 1, ``(m,)``."""
+        m = len(self.targets)
+        w = np.ones(m) if self.weights is None else np.asarray(self.weights, dtype=float)
+        return w / w.sum()
 
     def _target(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.target.at(self.xs)
+        """Target Cp at the stations, upper and lower, each ``(m, len(xs))``."""
+        pairs = [p.at(self.xs) for p in self.targets]
+        return np.array([u for u, _ in pairs]), np.array([lo for _, lo in pairs])
 
-    def cp(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contours and nodal Cp of a batch: ``X, Y, Cp`` each ``(k, N)``."""
-        X, Y = self.parameterization.coordinates(V)
+    def solve(self, V: np.ndarray) -> PointValues:
+        """Contours, nodal Cp and loads of a batch at every design point: one batched panel
+        solve (both unit solutions factorized once per contour, every angle their combination)
+        or one XFOIL process."""
+        X, Y = self.parameterization.coordinates(np.atleast_2d(V))
+        alphas = self.alphas
+        mach = float(self.targets[0].mach)
         if self.solver == "panel":
-            _, _, cp, _ = solve_arrays(X, Y, self.target.alpha_deg, self.target.mach, chord=1.0)
-            return X, Y, cp[:, 0, :]
-        rows = []
+            cl, cm, cp, _ = solve_arrays(X, Y, alphas, mach, chord=1.0)
+            return PointValues(X, Y, cp, cl, cm, None)
         designs = [Airfoil(x, y, "design") for x, y in zip(X, Y, strict=True)]
         results = xfoil.run_many(  # the whole batch in one XFOIL process
             designs,
-            [self.target.alpha_deg],
-            mach=self.target.mach,
+            alphas,
+            mach=mach,
             cp=True,
-            timeout=self.xfoil_timeout * len(designs),
+            timeout=self.xfoil_timeout * len(designs) * alphas.size,
         )
+        rows = []
         for x, res in zip(X, results, strict=True):
-            if not res.converged[0] or res.cp is None or res.cp[0] is None:
+            if not np.all(res.converged) or res.cp is None or any(c is None for c in res.cp):
                 raise EvaluationError(f"XFOIL failed on a design point: {res.message}")
-            if res.cp[0].size != x.size:
+            if any(c.size != x.size for c in res.cp):
                 raise EvaluationError(
                     f"XFOIL returned {res.cp[0].size} Cp values for {x.size} nodes"
                 )
-            rows.append(res.cp[0])
-        return X, Y, np.array(rows)
+            rows.append(np.array(res.cp))
+        cl = np.array([np.asarray(r.cl, dtype=float) for r in results])
+        cm = np.array([np.asarray(r.cm, dtype=float) for r in results])
+        viscous = results[0].re is not None
+        cd = np.array([np.asarray(r.cd, dtype=float) for r in results]) if viscous else None
+        return PointValues(X, Y, np.array(rows), cl, cm, cd)
+
+    def cp(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contours and nodal Cp of a batch at the first design point: ``X, Y, Cp`` each
+        ``(k, N)`` (`solve` gives every point)."""
+        values = self.solve(V)
+        return values.X, values.Y, values.cp[:, 0, :]
+
+    def station_cp(self, values: PointValues) -> tuple[np.ndarray, np.ndarray]:
+        """Cp at the stations of a solved batch: upper and lower, each ``(k, m, len(xs))``."""
+        k, m, _ = values.cp.shape
+        up = np.empty((k, m, self.xs.size))
+        lo = np.empty_like(up)
+        for i, x in enumerate(values.X):
+            for j in range(m):
+                (xu, cu), (xl, cl) = split_surfaces(x, values.cp[i, j])
+                up[i, j] = _interp(self.xs, xu, cu)
+                lo[i, j] = _interp(self.xs, xl, cl)
+        return up, lo
 
     def surface_cp(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cp of each design at the stations: upper and lower, each ``(k, len(xs))``."""
-        X, _, cp = self.cp(V)
-        up, lo = [], []
-        for x, c in zip(X, cp, strict=True):
-            (xu, cu), (xl, cl) = split_surfaces(x, c)
-            up.append(_interp(self.xs, xu, cu))
-            lo.append(_interp(self.xs, xl, cl))
-        return np.array(up), np.array(lo)
+        """Cp of each design at the stations: upper and lower, each ``(k, len(xs))`` for one
+        design point, ``(k, m, len(xs))`` for ``m`` points."""
+        up, lo = self.station_cp(self.solve(np.atleast_2d(np.asarray(V, dtype=float))))
+        return (up[:, 0], lo[:, 0]) if up.shape[1] == 1 else (up, lo)
 
     def residuals(self, V: np.ndarray) -> np.ndarray:
-        """Cp differences at the stations, upper then lower, scaled so that their sum of squares
-        is the mismatch: ``(k, 2 len(xs))``."""
+        """Cp differences at the stations, upper then lower of each design point in turn,
+        scaled so that their sum of squares is the mismatch: ``(k, 2 m len(xs))``."""
         V = np.atleast_2d(np.asarray(V, dtype=float))
-        return self.residuals_of(*self.surface_cp(V))
+        return self.residuals_of(*self.station_cp(self.solve(V)))
 
     def residuals_of(self, cp_upper: np.ndarray, cp_lower: np.ndarray) -> np.ndarray:
-        """`residuals` from station Cps already computed (`surface_cp`), without a solve."""
+        """`residuals` from station Cps already computed (`surface_cp` or `station_cp`), without
+        a solve."""
+        cu, cl = np.asarray(cp_upper, dtype=float), np.asarray(cp_lower, dtype=float)
+        if cu.ndim == 2:
+            cu, cl = cu[:, None, :], cl[:, None, :]
         tu, tl = self._target()
-        return np.hstack([cp_upper - tu, cp_lower - tl]) / np.sqrt(2.0 * self.xs.size)
+        w = np.sqrt(self.point_weights)[None, :, None]
+        r = np.concatenate([(cu - tu) * w, (cl - tl) * w], axis=2)
+        return r.reshape(r.shape[0], -1) / np.sqrt(2.0 * self.xs.size)
+
+    def thickness(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """Thickness of contours at the stations and the trailing edge, ``(k, len(xs) + 1)``."""
+        xt = np.r_[self.xs, 1.0]
+        out = np.empty((X.shape[0], xt.size))
+        for k, (x, y) in enumerate(zip(X, Y, strict=True)):
+            i = int(np.argmin(x))
+            out[k] = _interp(xt, x[i::-1], y[i::-1]) - _interp(xt, x[i:], y[i:])
+        return out
+
+    def _shortfall(self, t: np.ndarray) -> np.ndarray:
+        floor = np.asarray(self.min_thickness, dtype=float)
+        return np.sum(np.maximum(floor - t, 0.0) ** 2, axis=1)
 
     def thickness_violation(self, V: np.ndarray) -> np.ndarray:
         """Sum of squared thickness shortfalls below ``min_thickness`` (TE included), ``(k,)``."""
         X, Y = self.parameterization.coordinates(V)
-        out = np.empty(X.shape[0])
-        xt = np.r_[self.xs, 1.0]
-        floor = np.asarray(self.min_thickness, dtype=float)
-        for k, (x, y) in enumerate(zip(X, Y, strict=True)):
-            i = int(np.argmin(x))
-            t = _interp(xt, x[i::-1], y[i::-1]) - _interp(xt, x[i:], y[i:])
-            out[k] = float(np.sum(np.maximum(floor - t, 0.0) ** 2))
-        return out
+        return self._shortfall(self.thickness(X, Y))
 
     def mismatch(self, V: np.ndarray) -> np.ndarray:
-        """Mean square Cp difference over both surfaces, ``(k,)`` (no penalty)."""
+        """Mean square Cp difference over both surfaces (the weighted mean over the design
+        points), ``(k,)`` (no penalty)."""
         return np.sum(self.residuals(V) ** 2, axis=1)
+
+    def penalties(self, values: PointValues) -> np.ndarray:
+        """The thickness-floor and constraint penalties of a solved batch, ``(k,)``."""
+        t = self.thickness(values.X, values.Y)
+        out = self.penalty * self._shortfall(t)
+        if self.constraints is not None:
+            out = out + self.constraints.penalty(values.cl, values.cm, t.max(axis=1))
+        return out
 
     def evaluate(self, V: np.ndarray) -> np.ndarray:
         """Objective values of a batch, ``(k,)``."""
         V = np.atleast_2d(np.asarray(V, dtype=float))
-        return self.mismatch(V) + self.penalty * self.thickness_violation(V)
+        values = self.solve(V)
+        mis = np.sum(self.residuals_of(*self.station_cp(values)) ** 2, axis=1)
+        return mis + self.penalties(values)
 
     def __call__(self, v: np.ndarray) -> float | np.ndarray:
         v = np.asarray(v, dtype=float)
@@ -440,19 +776,26 @@ class Preconditioned:
 
 
 def sensitivity_scaling(
-    target: TargetCp,
+    target: TargetCp | Sequence[TargetCp],
     parameterization: Parameterization,
     x0: np.ndarray,
     xs: np.ndarray | None = None,
     step: float = 1e-5,
     floor: float = 1e-6,
+    weights: Sequence[float] | None = None,
 ) -> np.ndarray:
     """The ``T`` of `Preconditioned` from the Cp-residual Jacobian at ``x0`` (panel solver).
 
     One batch of ``2n`` central differences (absolute step ``step``) gives ``J = U S V^T``;
     ``T = V S^-1``, singular values below ``floor`` times the largest raised to it.
     """
-    fun = CpMismatch(target, parameterization, "panel", stations() if xs is None else xs)
+    fun = CpMismatch(
+        tuple(target) if isinstance(target, list | tuple) else target,
+        parameterization,
+        "panel",
+        stations() if xs is None else xs,
+        weights=None if weights is None else tuple(weights),
+    )
     x0 = np.asarray(x0, dtype=float)
     n = x0.size
     E = step * np.eye(n)
@@ -472,6 +815,113 @@ def rms_against(target: TargetCp, airfoil: Airfoil, xs: np.ndarray) -> float:
     tu, tl = target.at(xs)
     du, dl = _interp(xs, xu, cu) - tu, _interp(xs, xl, cl) - tl
     return float(np.sqrt(0.5 * (np.mean(du**2) + np.mean(dl**2))))
+
+
+#: |ΔCp| above which `surface_mismatch` reports the x-ranges of a surface's remaining
+#: difference (a tenth of a typical suction peak's Cp, ten times the 1e-3 of a matched design).
+DCP_LEVEL = 0.01
+
+
+def surface_mismatch(xs: np.ndarray, dcp: np.ndarray, level: float = DCP_LEVEL) -> dict[str, Any]:
+    """Where the remaining Cp difference ``dcp`` (achieved minus target, at stations ``xs``) of
+    one surface lies.
+
+    Returns
+    -------
+    dict
+        ``rms_dcp``, ``max_abs_dcp``, ``x_max`` (the station of the largest |ΔCp|),
+        ``dcp_at_max`` (its signed value), ``level`` and ``x_ranges``: ``[x_from, x_to]`` for each
+        run of consecutive stations where |ΔCp| exceeds ``level``.
+    """
+    xs, dcp = np.asarray(xs, dtype=float), np.asarray(dcp, dtype=float)
+    a = np.abs(dcp)
+    k = int(np.argmax(a))
+    above = np.concatenate([[False], a > level, [False]])
+    edges = np.flatnonzero(np.diff(above.astype(int)))
+    ranges = [
+        [float(xs[i]), float(xs[j - 1])] for i, j in zip(edges[::2], edges[1::2], strict=True)
+    ]
+    return {
+        "rms_dcp": float(np.sqrt(np.mean(dcp**2))),
+        "max_abs_dcp": float(a[k]),
+        "x_max": float(xs[k]),
+        "dcp_at_max": float(dcp[k]),
+        "level": float(level),
+        "x_ranges": ranges,
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class DesignPoint:
+    """The designed shape at one design point.
+
+    Attributes
+    ----------
+    target : TargetCp
+    weight : float
+        The point's share of the mismatch (the weights add up to 1).
+    xs, cp_upper, cp_lower : ndarray
+        Stations and the achieved Cp there.
+    rms_dcp : float
+        rms Cp difference at this point's stations, both surfaces.
+    cl, cm : float
+        Lift and quarter-chord moment coefficients of the design's solver.
+    cd : float or None
+        Drag coefficient (viscous XFOIL only; None inviscid).
+    """
+
+    target: TargetCp
+    weight: float
+    xs: np.ndarray
+    cp_upper: np.ndarray
+    cp_lower: np.ndarray
+    rms_dcp: float
+    cl: float
+    cm: float
+    cd: float | None = None
+
+    @property
+    def alpha_deg(self) -> float:
+        return float(self.target.alpha_deg)
+
+    def surfaces(self, level: float = DCP_LEVEL) -> dict[str, dict[str, Any]]:
+        """`surface_mismatch` of the upper and the lower surface."""
+        tu, tl = self.target.at(self.xs)
+        return {
+            "upper": surface_mismatch(self.xs, self.cp_upper - tu, level),
+            "lower": surface_mismatch(self.xs, self.cp_lower - tl, level),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """``alpha_deg``, ``rms_dcp``, ``cl``, ``cm``, ``cd`` (None inviscid), ``weight``,
+        ``target`` (its name) and ``surfaces`` (`surfaces`)."""
+        return to_jsonable(
+            {
+                "alpha_deg": self.alpha_deg,
+                "rms_dcp": self.rms_dcp,
+                "cl": self.cl,
+                "cm": self.cm,
+                "cd": self.cd,
+                "weight": self.weight,
+                "target": self.target.name,
+                "surfaces": self.surfaces(),
+            }
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """`summary` with the achieved and target Cp at the stations."""
+        tu, tl = self.target.at(self.xs)
+        return {
+            **self.summary(),
+            **to_jsonable(
+                {
+                    "cp_upper": self.cp_upper,
+                    "cp_lower": self.cp_lower,
+                    "target_cp_upper": tu,
+                    "target_cp_lower": tl,
+                }
+            ),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -509,6 +959,14 @@ class DesignResult(Delegated):
         after every iteration.
     wall_time : float
         Seconds, set-up included.
+    points : tuple of DesignPoint
+        Every design point (one for a single-point design; ``target``, ``cp_upper`` and
+        ``cp_lower`` above are those of the first).
+    constraints : tuple of dict
+        The bounds of `Constraints` at the designed shape (`Constraints.report`), empty without.
+    max_shape_error : float or None
+        Largest distance of the designed contour from the target airfoil's
+        (`aerolab.airfoil.geometry.shape_error`, chords), when the target is an airfoil's Cp.
     """
 
     airfoil: Airfoil
@@ -530,6 +988,19 @@ class DesignResult(Delegated):
     history_evaluations: np.ndarray
     history_rms: np.ndarray
     wall_time: float
+    points: tuple[DesignPoint, ...] = ()
+    constraints: tuple[dict[str, Any], ...] = ()
+    max_shape_error: float | None = None
+
+    @property
+    def targets(self) -> tuple[TargetCp, ...]:
+        """The targets of every design point."""
+        return tuple(p.target for p in self.points) or (self.target,)
+
+    @property
+    def target_shape(self) -> Airfoil | None:
+        """The target airfoil, when the target is an airfoil's Cp."""
+        return self.target.shape
 
     @property
     def run(self) -> OptimizeResult:
@@ -597,6 +1068,10 @@ class DesignResult(Delegated):
                 "target_cp_lower": tl,
                 "airfoil_x": self.airfoil.x,
                 "airfoil_y": self.airfoil.y,
+                "alphas_deg": [t.alpha_deg for t in self.targets],
+                "points": [p.to_dict() for p in self.points],
+                "constraints": list(self.constraints),
+                "max_shape_error": self.max_shape_error,
                 "optimize": self.result.to_dict(),
             }
         )
@@ -613,7 +1088,7 @@ class _StopAt:
 
 
 def design(
-    target: TargetCp,
+    target: TargetCp | Sequence[TargetCp],
     start: Airfoil,
     params: str | tuple[Parameterization, np.ndarray] = "cst:8",
     method: str = "parqnm",
@@ -629,12 +1104,16 @@ def design(
     xs: np.ndarray | None = None,
     quiet: bool = True,
     journal_repair: bool = False,
+    te_gap: float | None = None,
+    weights: Sequence[float] | None = None,
+    constraints: Constraints | None = None,
 ) -> DesignResult:
     """Inverse design: the shape from ``start`` whose Cp best matches ``target``.
 
     Parameters
     ----------
-    target : TargetCp
+    target : TargetCp or sequence of TargetCp
+        The target Cp, or one per design point (see `CpMismatch`).
     start : Airfoil
     params : str or (parameterization, x0)
         "cst:N" (N CST coefficients per surface fitted to ``start``), "hh:N" (N Hicks-Henne bumps
@@ -662,7 +1141,7 @@ def design(
         Thickness floor of the penalty (see `CpMismatch`; 0: thickness kept positive).
     closed_te : bool
         Close the trailing edge of the design (the start shape is closed first, so every design
-        has a sharp trailing edge).
+        has a sharp trailing edge): the same as ``te_gap=0``.
     precondition : bool
         Work in the sensitivity-scaled variables of `sensitivity_scaling` (one extra batch of
         ``2 n`` panel solves).
@@ -674,32 +1153,55 @@ def design(
         No progress bar.
     journal_repair : bool
         Keep the valid records of a journal with a bad line (see `aerolab.optimize.minimize`).
+    te_gap : float, optional
+        Trailing-edge gap of the designs (chord units): the start shape is given it
+        (`Airfoil.set_te_gap`) before it is parameterized. Default: 0 with ``closed_te``, else
+        the target airfoil's gap when the (first) target is an airfoil's Cp (`TargetCp.shape`),
+        else the start's own.
+    weights : sequence of float, optional
+        Weight of each design point in the mismatch (default equal).
+    constraints : Constraints, optional
+        CL and CM bounds per design point and bounds on the largest thickness (quadratic
+        penalty; `DesignResult.constraints` reports them at the designed shape).
 
     Returns
     -------
     DesignResult
     """
     t0 = time.perf_counter()
-    if closed_te and start.te_gap > 0:
-        start = start.set_te_gap(0.0)
+    points = tuple(target) if isinstance(target, list | tuple) else (target,)
+    if not points:
+        raise InputError("inverse design needs at least one target")
+    target = points[0]
+    gap = _design_te_gap(start, target, te_gap, closed_te)
+    if gap is not None:
+        start = start.set_te_gap(gap)
     if isinstance(params, str):
         param, x0 = parse_spec(params, start, n_panels=n_panels)
         label = params
     else:
         param, x0 = params
         label = type(param).__name__
-        if closed_te and getattr(param, "te_thickness", 0.0) > 0:
+        if (closed_te or te_gap == 0) and getattr(param, "te_thickness", 0.0) > 0:
             raise InputError("closed_te: the given CST has an open trailing edge")
     x0 = np.asarray(x0, dtype=float)
     base, v0 = param, x0
     xs = stations() if xs is None else np.asarray(xs, dtype=float)
     n_pre = 0
     if precondition:
-        T = sensitivity_scaling(target, param, x0, xs)
+        T = sensitivity_scaling(points, param, x0, xs, weights=weights)
         n_pre = 2 * x0.size
         param = Preconditioned(param, x0, T)
         x0 = np.zeros(x0.size)
-    fun = CpMismatch(target, param, solver=solver, xs=xs, min_thickness=min_thickness)
+    fun = CpMismatch(
+        points,
+        param,
+        solver=solver,
+        xs=xs,
+        min_thickness=min_thickness,
+        weights=None if weights is None else tuple(weights),
+        constraints=constraints,
+    )
     opts: dict[str, Any] = {"gtol": 1e-9, "maxfev": 800}
     if solver == "xfoil":
         # XFOIL writes Cp with 5 decimals: finite-difference steps well above that noise
@@ -718,26 +1220,54 @@ def design(
         journal_repair=journal_repair,
     )
     # the best and the start point in one solve (with XFOIL: one process, not four)
-    cu, cl = fun.surface_cp(np.vstack([res.x, x0]))
+    solved = fun.solve(np.vstack([res.x, x0]))
+    cu, cl = fun.station_cp(solved)
     mis = np.sum(fun.residuals_of(cu, cl) ** 2, axis=1)
     rms, rms0 = (float(v) for v in np.sqrt(mis))
-    f0 = float(mis[1] + fun.penalty * fun.thickness_violation(np.atleast_2d(x0))[0])
+    f0 = float(mis[1] + fun.penalties(solved)[1])
     offset = n_pre if solver == "panel" else 0
     # evaluations so far: the start point, then the evaluator's count after each iteration
     counts = np.concatenate([[1], np.cumsum([int(rec.nfev) for rec in res.history])]) + offset
     values = np.sqrt(np.maximum([f0] + [float(rec.fun) for rec in res.history], 0.0))
-    name = f"design ({start.name} to {target.name}, alpha {target.alpha_deg:g})"
+    alphas = ", ".join(f"{p.alpha_deg:g}" for p in points)
+    name = f"design ({start.name} to {target.name}, alpha {alphas})"
     v = param.to_base(res.x) if isinstance(param, Preconditioned) else np.asarray(res.x)
+    designed = param.airfoil(res.x, name)
+    tdu, tdl = fun._target()
+    w = fun.point_weights
+    designed_points = tuple(
+        DesignPoint(
+            target=p,
+            weight=float(w[j]),
+            xs=xs,
+            cp_upper=cu[0, j],
+            cp_lower=cl[0, j],
+            rms_dcp=float(
+                np.sqrt(0.5 * np.mean((cu[0, j] - tdu[j]) ** 2 + (cl[0, j] - tdl[j]) ** 2))
+            ),
+            cl=float(solved.cl[0, j]),
+            cm=float(solved.cm[0, j]),
+            cd=None if solved.cd is None else float(solved.cd[0, j]),
+        )
+        for j, p in enumerate(points)
+    )
+    tmax = float(fun.thickness(solved.X[:1], solved.Y[:1]).max())
+    rows = (
+        ()
+        if constraints is None
+        else tuple(constraints.report(fun.alphas, solved.cl[0], solved.cm[0], tmax))
+    )
+    shape = target.shape
     return DesignResult(
-        airfoil=param.airfoil(res.x, name),
+        airfoil=designed,
         start=start,
         target=target,
         rms_dcp=rms,
         rms_dcp_start=rms0,
         result=res,
         xs=xs,
-        cp_upper=cu[0],
-        cp_lower=cl[0],
+        cp_upper=cu[0, 0],
+        cp_lower=cl[0, 0],
         params=label,
         parameters=base.parameters(v),
         parameters_start=base.parameters(v0),
@@ -748,4 +1278,25 @@ def design(
         history_evaluations=counts,
         history_rms=values,
         wall_time=time.perf_counter() - t0,
+        points=designed_points,
+        constraints=rows,
+        max_shape_error=None if shape is None else shape_error(designed, shape),
     )
+
+
+def _design_te_gap(
+    start: Airfoil, target: TargetCp, te_gap: float | None, closed_te: bool
+) -> float | None:
+    """The trailing-edge gap to give the start (chord units), or None to keep its own."""
+    if te_gap is not None:
+        if not (np.isfinite(te_gap) and 0.0 <= te_gap < 0.1):
+            raise InputError(f"te_gap must be in [0, 0.1) chords, got {te_gap}")
+        gap = float(te_gap)
+    elif closed_te:
+        gap = 0.0
+    elif target.shape is not None:
+        gap = float(target.shape.te_gap / target.shape.chord)
+    else:
+        return None
+    # a gap within 1e-6 chord of the start's is the same gap: the start is kept as it is
+    return None if abs(start.te_gap / start.chord - gap) < 1e-6 else gap
