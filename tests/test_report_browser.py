@@ -292,6 +292,31 @@ def test_airfoil_design_report(browser, tmp_path):
     assert len(found["images"]) == 3
 
 
+def test_airfoil_multipoint_design_report(browser, tmp_path):
+    run_cli(
+        "airfoil",
+        "design",
+        "--start",
+        "NACA0012",
+        "--target",
+        "2412",
+        "--alpha",
+        "2",
+        "6",
+        "--params",
+        "cst:4",
+        "--cl-max",
+        "0.9",
+        "--maxfev",
+        "60",
+        "--out",
+        tmp_path / "run",
+    )
+    found = check_report(browser, tmp_path / "run", tmp_path / "airfoil_multipoint.png")
+    names = [Path(unquote(urlparse(img["src"]).path)).name for img in found["images"]]
+    assert names == ["cp.png", "cp_alpha2.png", "cp_alpha6.png", "shapes.png", "convergence.png"]
+
+
 def test_airfoil_study_report(browser, tmp_path):
     run_cli("airfoil", "study", "--maxfev", "60", "--out", tmp_path / "run")
     check_report(browser, tmp_path / "run", tmp_path / "airfoil_study.png")

@@ -1295,6 +1295,8 @@ def _design_te_gap(
     elif closed_te:
         gap = 0.0
     elif target.shape is not None:
+        # the distance between the trailing-edge points in chords (`Airfoil.te_gap`); a CST
+        # design puts both at x = 1, so its gap is this distance
         gap = float(target.shape.te_gap / target.shape.chord)
     else:
         return None

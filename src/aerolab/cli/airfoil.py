@@ -4,10 +4,11 @@
     Inviscid panel solution (or XFOIL, viscous with ``--re``) of a NACA section or a coordinate
     file; ``--json`` prints ``cl``, ``cm``, ``cd`` (viscous only, else null), ``converged``, ``x``
     and ``cp``.
-``design --start NACA0012 --target NACA2412|cp.dat --alpha 4 --out DIR``
-    Inverse design to a target pressure distribution with PARQNM (or QNMDIF); writes the designed
+``design --start NACA0012 --target NACA2412|cp.dat [cp2.dat ...] --alpha 4 [8 ...] --out DIR``
+    Inverse design to a target pressure distribution with PARQNM (or QNMDIF), at one or several
+    design points (one angle each; one Cp file per angle); writes the designed
     ``designed.dat``, plots, ``report.html`` and ``result.json`` (``rms_dcp``, ``evaluations``,
-    ``wall_time``); ``--json`` prints the same keys.
+    ``wall_time``, ``points``, ``max_shape_error``); ``--json`` prints the same keys.
 ``study [--workers N] [--out DIR]``
     The source paper's study: NACA 0012 to the Cp of NACA 2412 at 4 degrees, PARQNM against
     QNMDIF, with a comparison table.
@@ -66,12 +67,54 @@ def register(subparsers) -> None:
     d.add_argument("--start", required=True, metavar="NAME_OR_FILE", help="start shape")
     target = d.add_mutually_exclusive_group(required=True)
     target.add_argument(
-        "--target", metavar="NACA|CP_FILE", help="NACA designation or a file of x Cp"
+        "--target",
+        nargs="+",
+        metavar="NACA|CP_FILE",
+        help="NACA designation, or a file of x Cp (one Cp file per angle for several angles)",
     )
     target.add_argument(
         "--target-airfoil", metavar="FILE", help="airfoil coordinate file whose Cp is the target"
     )
-    d.add_argument("--alpha", type=float, required=True, help="angle of attack in degrees")
+    d.add_argument(
+        "--alpha",
+        type=float,
+        nargs="+",
+        default=None,
+        help="angle(s) of attack in degrees, one design point each (a Cp file may name its "
+        "angle instead: '# alpha = 4')",
+    )
+    d.add_argument(
+        "--weights",
+        type=float,
+        nargs="+",
+        default=None,
+        help="weight of each design point in the mismatch (default equal)",
+    )
+    for name, what in (
+        ("--cl-min", "least CL"),
+        ("--cl-max", "largest CL"),
+        ("--cm-min", "least CM (quarter chord, nose up)"),
+        ("--cm-max", "largest CM (quarter chord, nose up)"),
+    ):
+        d.add_argument(
+            name,
+            type=float,
+            nargs="+",
+            default=None,
+            help=f"{what}: one value for every design point, or one per angle (penalty)",
+        )
+    d.add_argument(
+        "--min-max-thickness",
+        type=float,
+        default=None,
+        help="the largest thickness at least this (chord units; penalty)",
+    )
+    d.add_argument(
+        "--max-max-thickness",
+        type=float,
+        default=None,
+        help="the largest thickness at most this (chord units; penalty)",
+    )
     d.add_argument("--mach", type=float, default=0.0, help="Mach number (Karman-Tsien)")
     d.add_argument("--method", choices=("parqnm", "qnmdif"), default="parqnm")
     d.add_argument(
@@ -93,7 +136,14 @@ def register(subparsers) -> None:
     )
     d.add_argument("--maxfev", type=int, default=800, help="evaluation budget (default 800)")
     d.add_argument("--rms-goal", type=float, default=None, help="stop at this rms Cp difference")
-    d.add_argument("--closed-te", action="store_true", help="close the trailing edge")
+    d.add_argument("--closed-te", action="store_true", help="close the trailing edge (--te-gap 0)")
+    d.add_argument(
+        "--te-gap",
+        type=float,
+        default=None,
+        help="trailing-edge gap of the design, chord units (default: the target airfoil's, "
+        "or the start's for a Cp file)",
+    )
     d.add_argument(
         "--min-thickness", type=float, default=0.0, help="thickness floor (chord units, default 0)"
     )
@@ -165,17 +215,23 @@ def design_main(args: argparse.Namespace) -> int:
         journal_repair=args.journal_repair,
         min_thickness=args.min_thickness,
         closed_te=args.closed_te,
+        te_gap=args.te_gap,
         precondition=not args.no_precondition,
         rms_goal=args.rms_goal,
+        weights=args.weights,
+        cl_min=args.cl_min,
+        cl_max=args.cl_max,
+        cm_min=args.cm_min,
+        cm_max=args.cm_max,
+        min_max_thickness=args.min_max_thickness,
+        max_max_thickness=args.max_max_thickness,
     )
     if args.json:
         print(dumps(summary, indent=None))
     else:
-        print(
-            f"{run.method.upper()}: rms dCp {run.rms_dcp_start:.3g} -> {run.rms_dcp:.3g} in "
-            f"{run.evaluations} evaluations, {run.result.nit} iterations, "
-            f"{run.wall_time:.2f} s ({run.result.message})"
-        )
+        from aerolab.report.airfoil import design_text
+
+        print(design_text(run))
         print(f"designed: {summary['designed']}\nreport: {report}")
     return 0
 

@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.figure import Figure as MplFigure
 
 from aerolab.airfoil.geometry import Airfoil
-from aerolab.airfoil.inverse import DesignResult
+from aerolab.airfoil.inverse import DCP_LEVEL, DesignResult
 from aerolab.report.plots import subplots
 from aerolab.report.rundir import Figure, Table, write_run_directory
 
@@ -86,42 +86,233 @@ def parameters_table(runs: dict[str, DesignResult]) -> Table:
     return Table(headers, rows, caption=f"Design parameters ({first.params})")
 
 
-def cp_figure(runs: dict[str, DesignResult]) -> MplFigure:
-    """Target Cp against the achieved Cp of each run, at the stations (-Cp up)."""
+def _point_curves(run: DesignResult, point: int) -> tuple[Any, np.ndarray, np.ndarray]:
+    """The target, achieved upper and lower Cp of one design point of ``run``."""
+    if run.points:
+        p = run.points[point]
+        return p.target, p.cp_upper, p.cp_lower
+    return run.target, run.cp_upper, run.cp_lower
 
+
+def _draw_cp(ax_cp, ax_d, runs: dict[str, DesignResult], point: int, legend: bool) -> None:
     first = next(iter(runs.values()))
-    tu, tl = first.target.at(first.xs)
-    fig, ax = subplots(figsize=(7, 4.5))
-    ax.plot(first.xs, -tu, "k-", lw=2.5, alpha=0.35, label="target, upper")
-    ax.plot(first.xs, -tl, "k--", lw=2.5, alpha=0.35, label="target, lower")
+    target, _, _ = _point_curves(first, point)
+    tu, tl = target.at(first.xs)
+    ax_cp.plot(first.xs, -tu, "k-", lw=2.5, alpha=0.35, label="target, upper")
+    ax_cp.plot(first.xs, -tl, "k--", lw=2.5, alpha=0.35, label="target, lower")
     for label, run in runs.items():
-        line = ax.plot(run.xs, -run.cp_upper, ".-", ms=3, label=f"{label}, upper")[0]
-        ax.plot(run.xs, -run.cp_lower, ".--", ms=3, color=line.get_color(), label=f"{label}, lower")
-    ax.set_xlabel("x / c")
-    ax.set_ylabel("-Cp")
-    ax.set_title(f"Cp at alpha = {first.target.alpha_deg:g} deg")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+        _, cu, cl = _point_curves(run, point)
+        line = ax_cp.plot(run.xs, -cu, ".-", ms=3, label=f"{label}, upper")[0]
+        color = line.get_color()
+        ax_cp.plot(run.xs, -cl, ".--", ms=3, color=color, label=f"{label}, lower")
+        ax_d.plot(run.xs, cu - tu, ".-", ms=3, color=color, label=f"{label}, upper")
+        ax_d.plot(run.xs, cl - tl, ".--", ms=3, color=color, label=f"{label}, lower")
+    ax_d.axhline(0.0, color="0.5", lw=0.8)
+    ax_cp.set_ylabel("-Cp")
+    ax_cp.set_title(f"Cp at alpha = {target.alpha_deg:g} deg")
+    ax_d.set_xlabel("x / c")
+    ax_d.set_ylabel("dCp")
+    for ax in (ax_cp, ax_d):
+        ax.grid(True, alpha=0.3)
+    if legend:
+        ax_cp.legend(fontsize=8)
+
+
+def cp_figure(runs: dict[str, DesignResult], point: int = 0) -> MplFigure:
+    """Target Cp against the achieved Cp of each run at one design point (the first by
+    default), at the stations (-Cp up), with the difference (achieved minus target) below."""
+
+    fig, (ax_cp, ax_d) = subplots(
+        2, 1, figsize=(7, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1.3]}
+    )
+    _draw_cp(ax_cp, ax_d, runs, point, legend=True)
     fig.tight_layout()
     return fig
 
 
+def cp_grid_figure(run: DesignResult) -> MplFigure:
+    """Target and achieved Cp of every design point of a multi-point design side by side, each
+    with its difference below."""
+    m = len(run.points)
+    cols = min(m, 3)
+    rows = -(-m // cols)
+    fig, axes = subplots(
+        2 * rows,
+        cols,
+        figsize=(4.2 * cols, 4.6 * rows),
+        squeeze=False,
+        gridspec_kw={"height_ratios": [3, 1.3] * rows},
+    )
+    for k in range(rows * cols):
+        r, c = divmod(k, cols)
+        ax_cp, ax_d = axes[2 * r, c], axes[2 * r + 1, c]
+        if k < m:
+            _draw_cp(ax_cp, ax_d, {run.method.upper(): run}, k, legend=k == 0)
+            ax_d.sharex(ax_cp)
+        else:
+            ax_cp.set_visible(False)
+            ax_d.set_visible(False)
+    fig.tight_layout()
+    return fig
+
+
+def point_file_name(alpha_deg: float) -> str:
+    """The per-point Cp figure's file name: ``cp_alpha4.png``, ``cp_alpha-2.5.png``."""
+    return f"cp_alpha{alpha_deg:g}.png"
+
+
+def points_table(run: DesignResult) -> Table:
+    """One row per design point: angle, weight, rms dCp, CL, CM, CD (inviscid: -)."""
+    rows = [
+        [p.alpha_deg, p.weight, p.rms_dcp, p.cl, p.cm, "-" if p.cd is None else p.cd]
+        for p in run.points
+    ]
+    return Table(
+        ["alpha [deg]", "weight", "rms dCp", "CL", "CM c/4", "CD"],
+        rows,
+        caption=f"Design points (overall rms dCp {run.rms_dcp:.3g})",
+    )
+
+
+def _ranges(ranges: list[list[float]]) -> str:
+    return ", ".join(f"{a:.3g}-{b:.3g}" for a, b in ranges) or "none"
+
+
+def surfaces_table(run: DesignResult) -> Table:
+    """The remaining Cp difference per design point and surface: rms, largest |dCp| and where,
+    and the x-ranges where |dCp| exceeds `aerolab.airfoil.inverse.DCP_LEVEL`."""
+    rows = []
+    level = DCP_LEVEL
+    for p in run.points:
+        for name, s in p.surfaces().items():
+            level = s["level"]
+            rows.append(
+                [
+                    p.alpha_deg,
+                    name,
+                    s["rms_dcp"],
+                    s["max_abs_dcp"],
+                    s["x_max"],
+                    _ranges(s["x_ranges"]),
+                ]
+            )
+    return Table(
+        [
+            "alpha [deg]",
+            "surface",
+            "rms dCp",
+            "max |dCp|",
+            "x/c of max",
+            f"x/c where |dCp| > {level:g}",
+        ],
+        rows,
+        caption="Remaining Cp difference per surface",
+    )
+
+
+def constraints_table(run: DesignResult) -> Table:
+    """The bounds of the design at the designed shape (value, violation, satisfied)."""
+    rows = [
+        [
+            c["quantity"],
+            "-" if c["alpha_deg"] is None else c["alpha_deg"],
+            c["kind"],
+            c["bound"],
+            c["value"],
+            c["violation"],
+            "yes" if c["satisfied"] else "NO",
+        ]
+        for c in run.constraints
+    ]
+    return Table(
+        ["quantity", "alpha [deg]", "bound", "limit", "value", "violation", "satisfied"],
+        rows,
+        caption="Constraints (quadratic penalty)",
+    )
+
+
+def design_text(run: DesignResult) -> str:
+    """The text report of ``airfoil design``: the run, each design point, the remaining dCp per
+    surface, the shape error against a target airfoil and the constraints."""
+    lines = [
+        f"{run.method.upper()}: rms dCp {run.rms_dcp_start:.3g} -> {run.rms_dcp:.3g} in "
+        f"{run.evaluations} evaluations, {run.result.nit} iterations, "
+        f"{run.wall_time:.2f} s ({run.result.message})",
+        f"{'alpha':>7} {'rms dCp':>9} {'CL':>8} {'CM c/4':>8} {'CD':>8}",
+    ]
+    for p in run.points:
+        cd = f"{p.cd:8.5f}" if p.cd is not None else f"{'-':>8}"
+        lines.append(f"{p.alpha_deg:7.2f} {p.rms_dcp:9.2e} {p.cl:8.4f} {p.cm:8.4f} {cd}")
+    lines.append(f"remaining dCp per surface (x-ranges where |dCp| > {DCP_LEVEL:g}):")
+    for p in run.points:
+        for name, s in p.surfaces().items():
+            lines.append(
+                f"  alpha {p.alpha_deg:g} {name}: rms {s['rms_dcp']:.2e}, max |dCp| "
+                f"{s['max_abs_dcp']:.2e} at x/c {s['x_max']:.3g}; over the level: "
+                f"{_ranges(s['x_ranges'])}"
+            )
+    if run.max_shape_error is not None:
+        lines.append(f"shape error against the target airfoil: {run.max_shape_error:.2e} chord")
+    for c in run.constraints:
+        at = "" if c["alpha_deg"] is None else f" at alpha {c['alpha_deg']:g}"
+        lines.append(
+            f"constraint {c['quantity']} {c['kind']} {c['bound']:g}{at}: {c['value']:.5g} "
+            f"({'satisfied' if c['satisfied'] else 'VIOLATED by ' + format(c['violation'], '.3g')})"
+        )
+    return "\n".join(lines)
+
+
+def _surface_dy(foil: Airfoil, reference: Airfoil) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``y - y_reference`` at ``foil``'s nodes, upper then lower surface (x from 0.5 % chord)."""
+    out = []
+    for (x, y), (xr, yr) in zip(
+        (foil.upper(), foil.lower()), (reference.upper(), reference.lower()), strict=True
+    ):
+        order = np.argsort(xr)
+        keep = x >= 0.005
+        out.append((x[keep], y[keep] - np.interp(x[keep], xr[order], yr[order])))
+    return out
+
+
 def shapes_figure(runs: dict[str, DesignResult], target_shape: Airfoil | None = None) -> MplFigure:
-    """Start, designed and (when known) target contours."""
+    """Start, designed and (when known) target contours; with a target, the designed minus the
+    target surface height below."""
 
     first = next(iter(runs.values()))
-    fig, ax = subplots(figsize=(8, 3.2))
+    if target_shape is None:
+        fig, ax = subplots(figsize=(8, 2.8), layout="constrained")
+        ax_d = None
+    else:
+        fig, (ax, ax_d) = subplots(
+            2, 1, figsize=(8, 4.6), layout="constrained", gridspec_kw={"height_ratios": [1, 0.8]}
+        )
     ax.plot(first.start.x, first.start.y, color="0.6", lw=1, label=f"start: {first.start.name}")
     if target_shape is not None:
-        ax.plot(target_shape.x, target_shape.y, "k-", lw=2.5, alpha=0.35, label="target shape")
+        ax.plot(
+            target_shape.x,
+            target_shape.y,
+            "k-",
+            lw=2.5,
+            alpha=0.35,
+            label=f"target: {target_shape.name}",
+        )
     for label, run in runs.items():
-        ax.plot(run.airfoil.x, run.airfoil.y, lw=1, label=f"designed: {label}")
+        line = ax.plot(run.airfoil.x, run.airfoil.y, lw=1, label=f"designed: {label}")[0]
+        if ax_d is not None:
+            (xu, du), (xl, dl) = _surface_dy(run.airfoil, target_shape)
+            ax_d.plot(xu, du, "-", color=line.get_color(), lw=1, label=f"{label}, upper")
+            ax_d.plot(xl, dl, "--", color=line.get_color(), lw=1, label=f"{label}, lower")
     ax.set_aspect("equal")
     ax.set_xlabel("x / c")
     ax.set_ylabel("y / c")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    fig.tight_layout()
+    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, frameon=False)
+    if ax_d is not None:
+        ax_d.axhline(0.0, color="0.5", lw=0.8)
+        ax_d.set_xlabel("x / c")
+        ax_d.set_ylabel("y designed - y target")
+        ax_d.grid(True, alpha=0.3)
+        ax_d.legend(fontsize=8)
     return fig
 
 
