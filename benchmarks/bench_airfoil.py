@@ -14,6 +14,9 @@
 3. XFOIL as the solver: PARQNM on 2 worker processes against 1 (goal: at least 1.8 times
    faster), and with 2n = 32 workers, each XFOIL run given the latency of a remote node, against
    QNMDIF (goal: at most 0.3 of its wall time). Each run stops at rms dCp 1e-3.
+4. The study (`aerolab airfoil study`, exact NACA 2412 target): PARQNM on the machine's cores
+   and in-process against QNMDIF, the measured wall time and the modelled time of 2n processors
+   with a 60 s solver (``--study-only``: this part alone).
 
 Run: ``.venv/bin/python benchmarks/bench_airfoil.py [--quick] [--speed]``; writes the "airfoil"
 section of docs/benchmarks.md (``--speed``: only its time per new geometry).
@@ -309,6 +312,73 @@ def xfoil_parallel(latency: float, repeats: int = 3):
     return rows, speedup, lat_rows, ratio
 
 
+# ----------------------------------------------------------------------------- 4. the study
+STUDY_HEADERS = [
+    "run",
+    "study",
+    "evaluations",
+    "rounds (2n procs)",
+    "measured wall time [s]",
+    "modelled time [h]",
+    "rms dCp",
+    "max shape error [c]",
+]
+
+
+def study_columns(solver_seconds: float = 60.0):
+    """The study (`aerolab airfoil study`) as the command runs it, PARQNM on the machine's cores
+    (its default) and in-process (``--workers 0``): each row's measured wall time on this
+    machine and its modelled time (rounds x ``solver_seconds``, 2n processors). Returns the
+    rows, the warm-up times and the measured and modelled PARQNM/QNMDIF ratios."""
+    from aerolab.studies import airfoil_design
+
+    rows, notes = [], []
+    for workers in dict.fromkeys((airfoil_design.default_workers(), 0)):
+        study = airfoil_design.run(workers=workers, solver_seconds=solver_seconds)
+        where = f"{workers} processes" if workers > 1 else "in-process"
+        par, seq = study.rows
+        for r in study.rows:
+            rows.append(
+                [
+                    r.label,
+                    f"--workers {workers}",
+                    r.evaluations,
+                    r.rounds,
+                    r.wall_time,
+                    r.modelled_time / 3600.0,
+                    r.rms_dcp,
+                    r.max_shape_error,
+                ]
+            )
+        notes.append(
+            f"PARQNM {where}: warm-up {study.warmup_seconds:.2f} s (outside the timed runs); "
+            f"measured PARQNM/QNMDIF {par.wall_time / seq.wall_time:.2f}, modelled "
+            f"{par.modelled_time / seq.modelled_time:.3f}"
+        )
+    return rows, notes, par_params(study)
+
+
+def par_params(study) -> str:
+    return next(iter(study.runs.values())).params
+
+
+def study_markdown(rows, notes, params: str, solver_seconds: float, header: str) -> str:
+    """The study's section of docs/benchmarks.md."""
+    return (
+        "## Airfoil study: measured and modelled columns (`benchmarks/bench_airfoil.py`)\n\n"
+        + header
+        + "\n\n"
+        "NACA 0012 to the Cp of the exact NACA 2412 at alpha 4, panel solver, parameterization "
+        f"{params}, as `aerolab airfoil study` runs it. *Measured*: the wall time of each run "
+        "on this machine, after the warm-up. *Modelled*: the paper's setting, 2n processors and "
+        f"a solver of {solver_seconds:g} s a run: rounds x {solver_seconds:g} s (QNMDIF: every "
+        "evaluation a round; PARQNM: every batch of up to 2n points).\n\n"
+        + table(STUDY_HEADERS, rows)
+        + "\n"
+        + "".join(f"- {n}.\n" for n in notes)
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, shorter latency")
@@ -317,7 +387,13 @@ def main() -> None:
         action="store_true",
         help="only the time per new geometry (rewrites only that part of docs/benchmarks.md)",
     )
+    parser.add_argument(
+        "--study-only", action="store_true", help="only the study's measured and modelled columns"
+    )
     args = parser.parse_args()
+    if args.study_only:
+        _study_section(time.perf_counter(), "--study-only")
+        return
     if not xfoil.available():
         sys.exit("xfoil is not installed: run ./install.sh")
     repeats = 2 if args.quick else 5
@@ -372,6 +448,20 @@ def main() -> None:
     )
     write_section("airfoil", md)
     print(f"wrote the airfoil section of docs/benchmarks.md ({total:.0f} s)")
+    _study_section(time.perf_counter(), "--quick" if args.quick else "")
+
+
+def _study_section(t0: float, flag: str) -> None:
+    load = os.getloadavg()[0]
+    rows, notes, params = study_columns()
+    print(table(STUDY_HEADERS, rows))
+    header = (
+        f"`benchmarks/bench_airfoil.py{' ' + flag if flag else ''}` on {machine()}, "
+        f"{time.perf_counter() - t0:.0f} s, load average {load:.1f} at the start and "
+        f"{os.getloadavg()[0]:.1f} at the end (a shared, noisy machine: one run each)."
+    )
+    write_section("airfoil-study", study_markdown(rows, notes, params, 60.0, header))
+    print("wrote the airfoil-study section of docs/benchmarks.md")
 
 
 if __name__ == "__main__":

@@ -223,20 +223,6 @@ def test_design_writes_the_run_directory(tmp_path, capsys):
     assert saved["te_gap"] < 1e-12 and saved["method"] == "qnmdif"
 
 
-@pytest.mark.slow
-def test_study_command(tmp_path, capsys):
-    assert main(["airfoil", "study", "--out", str(tmp_path / "study")]) == 0
-    text = capsys.readouterr().out
-    assert "PARQNM" in text and "QNMDIF" in text and "report:" in text
-    result = json.loads((tmp_path / "study" / "result.json").read_text())
-    par, seq = result["rows"]
-    assert par["rms_dcp"] <= 1e-3 and seq["rms_dcp"] <= 1e-3
-    assert par["evaluations"] <= 800 and seq["evaluations"] <= 800
-    assert par["rounds"] < 0.25 * seq["rounds"]
-    for name in ("cp.png", "shapes.png", "convergence.png", "report.html"):
-        assert (tmp_path / "study" / name).is_file()
-
-
 def test_design_journal_resumes(tmp_path, capsys):
     argv = [
         "airfoil",

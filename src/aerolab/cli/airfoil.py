@@ -9,17 +9,18 @@
     design points (one angle each; one Cp file per angle); writes the designed
     ``designed.dat``, plots, ``report.html`` and ``result.json`` (``rms_dcp``, ``evaluations``,
     ``wall_time``, ``points``, ``max_shape_error``); ``--json`` prints the same keys.
-``study [--workers N] [--out DIR]``
-    The source paper's study: NACA 0012 to the Cp of NACA 2412 at 4 degrees, PARQNM against
-    QNMDIF, with a comparison table.
+``study [--workers N] [--solver-seconds T] [--out DIR]``
+    The source paper's study: NACA 0012 to the Cp of the exact NACA 2412 at 4 degrees, PARQNM
+    (on the machine's cores) against QNMDIF, with a table of measured wall times and of the
+    modelled time of 2n processors with a solver of T seconds a run.
 """
 
 from __future__ import annotations
 
 import argparse
+import textwrap
 
 from aerolab.cli import add_domain
-from aerolab.errors import InputError
 from aerolab.report.rundir import prepare_run_directory, text_table
 from aerolab.serialize import dumps
 
@@ -159,15 +160,24 @@ def register(subparsers) -> None:
     s = sub.add_parser(
         "study",
         help="the paper's study: NACA 0012 to the Cp of NACA 2412, PARQNM against QNMDIF",
-        description="NACA 0012 designed to the Cp of NACA 2412 at 4 degrees with 16 CST "
-        "variables; PARQNM against the sequential QNMDIF; a report comparing evaluations, wall "
-        "time and convergence.",
+        description="NACA 0012 designed to the Cp of the exact NACA 2412 at 4 degrees; "
+        "PARQNM against the sequential QNMDIF; a report comparing evaluations, the wall time "
+        "measured on this machine after a warm-up, and the time modelled for the paper's "
+        "setting (2n processors, a solver of --solver-seconds a run).",
     )
     s.add_argument(
         "--workers",
         type=int,
         default=None,
-        help="run PARQNM on this many processes (default: its batches as one vectorized solve)",
+        help="PARQNM's worker processes (default: the machine's cores when more than one; "
+        "0 or 1: its batches as one vectorized solve in this process)",
+    )
+    s.add_argument(
+        "--solver-seconds",
+        type=float,
+        default=60.0,
+        metavar="T",
+        help="modelled seconds of one solver run for the modelled time column (default 60)",
     )
     s.add_argument("--maxfev", type=int, default=800, help="evaluation budget (default 800)")
     s.add_argument("--out", default=None, metavar="DIR", help="run directory")
@@ -240,28 +250,35 @@ def study_main(args: argparse.Namespace) -> int:
     from aerolab.studies import airfoil_design
 
     airfoil_design.check_maxfev(args.maxfev)
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    if args.workers is not None:
+        airfoil_design.check_workers(args.workers)
+    airfoil_design.check_solver_seconds(args.solver_seconds)
     if args.out is not None:
         airfoil_design.check_out(args.out)
         prepare_run_directory(args.out)  # a name that cannot be a folder fails before the runs
-    study = airfoil_design.run(workers=args.workers, maxfev=args.maxfev, quiet=True)
+    study = airfoil_design.run(
+        workers=args.workers, maxfev=args.maxfev, quiet=True, solver_seconds=args.solver_seconds
+    )
     headers, rows = study.table()
     if args.json:
-        print(dumps({"headers": headers, "rows": rows}, indent=None))
+        print(dumps({"headers": headers, "rows": rows, **_study_keys(study)}, indent=None))
     else:
         print(
-            "NACA 0012 -> Cp of NACA 2412 (CST-8 fit) at alpha 4 deg, 16 CST variables, "
-            "panel solver\n"
+            "NACA 0012 -> Cp of the exact NACA 2412 at alpha 4 deg, "
+            f"{airfoil_design.par_params(study)} parameterization, panel solver\n"
         )
         print(text_table(headers, rows, spec=".3g"))
-        par, seq = study.rows
-        print(
-            f"\nWith one processor per batch point, PARQNM needs {par.rounds} solver runs in "
-            f"sequence against QNMDIF's {seq.rounds} ({par.rounds / seq.rounds:.2f} of the time)."
-        )
+        print()
+        print("\n".join(textwrap.fill(line, 100) for line in study.summary()))
     if args.out:
         report = airfoil_design.write(study, args.out)
         if not args.json:
             print(f"report: {report}")
     return 0
+
+
+def _study_keys(study) -> dict:
+    """The study's numbers besides the table, for ``--json``."""
+    data = study.to_dict()
+    keys = ("warmup_seconds", "solver_seconds", "processors", "workers", "cores")
+    return {k: data[k] for k in keys + ("modelled_time", "measured_ratio", "rounds_ratio")}

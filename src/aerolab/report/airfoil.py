@@ -335,3 +335,30 @@ def convergence_figure(runs: dict[str, DesignResult], goal: float | None = None)
     ax_n.legend()
     fig.tight_layout()
     return fig
+
+
+def study_times_figure(
+    labels: list[str],
+    measured: list[float],
+    modelled: list[float],
+    processors: int,
+    solver_seconds: float,
+) -> MplFigure:
+    """The study's two times side by side: the wall time measured on this machine and the time
+    modelled for ``processors`` processors and a solver of ``solver_seconds`` a run."""
+    fig, (ax_m, ax_p) = subplots(1, 2, figsize=(10, 3.6))
+    pos = np.arange(len(labels))
+    colors = [f"C{k}" for k in range(len(labels))]
+    ax_m.barh(pos, measured, color=colors)
+    ax_m.set_xlabel("measured wall time on this machine [s]")
+    ax_p.barh(pos, np.asarray(modelled) / 3600.0, color=colors)
+    ax_p.set_xlabel(f"modelled time [h]: {processors} processors, {solver_seconds:g} s a run")
+    for ax in (ax_m, ax_p):
+        ax.set_yticks(pos, labels)
+        ax.invert_yaxis()
+        ax.grid(True, axis="x", alpha=0.3)
+    ax_p.set_yticklabels([])
+    ax_m.set_title("measured")
+    ax_p.set_title("modelled (rounds x solver time)")
+    fig.tight_layout()
+    return fig

@@ -1,17 +1,18 @@
 """The airfoil study of the source paper: design an airfoil to the pressure distribution of a known
 shape, with the parallel PARQNM against the sequential QNMDIF baseline.
 
-Start NACA 0012, target the Cp of NACA 2412 at 4 degrees, 16 CST variables (8 per surface), the
-inviscid panel solver. The target shape is NACA 2412 as its CST-8 least-squares fit, so the exact
-answer lies in the design space and "converged" has a meaning (rms Cp difference 1e-3 is the goal);
-the rms of the designed shape against the exact NACA 2412's Cp (which no CST-8 shape matches closer
-than about 1e-2 on these stations) is reported beside it.
+Start NACA 0012, target the Cp of the exact NACA 2412 at 4 degrees, `design`'s default
+parameterization, the inviscid panel solver. The rms Cp difference and the largest distance of
+the designed contour from the exact NACA 2412 are reported for each run.
 
-PARQNM evaluates each gradient (2n points) and each line search (k points) as one batch; QNMDIF
-asks for one point at a time. The report counts, besides evaluations and wall time, the *rounds*:
-the number of solver runs one after the other on the critical path when every point of a batch
-has its own processor (the paper's setting of 2n processors). For the sequential QNMDIF every
-evaluation is a round.
+PARQNM evaluates each gradient (2n points) and each line search (k points) as one batch, on the
+machine's cores by default; QNMDIF asks for one point at a time (forward differences, central
+ones when a direction fails, a line minimization by parabolic interpolation). A warm-up, timed
+on its own, compiles the kernels and starts the pool before either timed run. The report gives
+the *measured* wall time on this machine and the *modelled* time of the paper's setting: 2n
+processors and a solver of T seconds a run, rounds x T, where the *rounds* are the solver runs
+one after the other on the critical path (for the sequential QNMDIF every evaluation is a
+round; for PARQNM every batch of up to 2n points).
 
 `run_design` is one design run from command-line style inputs (``aerolab airfoil design``); the
 figures and run directories are drawn by `aerolab.report.airfoil`.
@@ -19,8 +20,10 @@ figures and run directories are drawn by `aerolab.report.airfoil`.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,11 +32,12 @@ from typing import Any
 import numpy as np
 
 from aerolab.airfoil import Airfoil, naca
+from aerolab.airfoil.geometry import shape_error
 from aerolab.airfoil.inverse import Constraints, DesignResult, TargetCp, design, rms_against
 from aerolab.airfoil.naca import parse
 from aerolab.airfoil.panel import ALPHA_RANGE
-from aerolab.airfoil.parameterization import CST
 from aerolab.errors import InputError
+from aerolab.optimize.executors import max_workers, process_pool
 from aerolab.report.airfoil import (
     constraints_table,
     convergence_figure,
@@ -43,6 +47,7 @@ from aerolab.report.airfoil import (
     point_file_name,
     points_table,
     shapes_figure,
+    study_times_figure,
     surfaces_table,
 )
 from aerolab.report.rundir import Figure, prepare_run_directory, write_run_directory
@@ -427,9 +432,53 @@ def run_design(
 
 
 # ----------------------------------------------------------------------------- the study
+#: The study's rms Cp goal: a realizable target matched (issue 10's goal on exact sections).
+STUDY_GOAL = 2e-3
+#: Default of ``--solver-seconds``: the modelled cost of one solver run in the paper's setting.
+SOLVER_SECONDS = 60.0
+#: Largest ``--solver-seconds``: a day per solver run.
+MAX_SOLVER_SECONDS = 86_400.0
+#: Evaluation budgets of the warm-up designs (PARQNM: its first batch and a line search).
+_WARMUP_MAXFEV = {"parqnm": 60, "qnmdif": 20}
+
+
+def default_workers() -> int:
+    """PARQNM's processes in the study: the machine's cores when there is more than one, else 0
+    (its batches vectorized in this process)."""
+    cores = os.cpu_count() or 1
+    return cores if cores > 1 else 0
+
+
+def check_workers(workers: int) -> None:
+    """`InputError` unless the study's ``--workers`` is a whole number from 0 to the pool's
+    largest size (0 or 1: PARQNM's batches vectorized in this process)."""
+    top = max_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 0 <= workers <= top:
+        raise InputError(
+            f"--workers must be a whole number from 0 to {top} (0 or 1: in this process), "
+            f"got {workers}"
+        )
+
+
+def check_solver_seconds(seconds: float) -> None:
+    """`InputError` unless ``--solver-seconds`` is positive and at most a day."""
+    check_range(
+        "--solver-seconds",
+        seconds,
+        0.0,
+        MAX_SOLVER_SECONDS,
+        low_open=True,
+        why="seconds of one solver run in the modelled setting",
+    )
+
+
 @dataclass(frozen=True)
 class StudyRow:
-    """One row of the study's comparison table (see `StudyResult.table`)."""
+    """One row of the study's comparison table (see `StudyResult.table`).
+
+    ``wall_time`` is measured on this machine; ``modelled_time`` is ``rounds`` times the
+    modelled seconds of a solver run, with 2n processors (the paper's setting).
+    """
 
     label: str
     iterations: int
@@ -439,6 +488,8 @@ class StudyRow:
     wall_time: float
     rms_dcp: float
     rms_dcp_exact: float
+    modelled_time: float = float("nan")
+    max_shape_error: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -446,7 +497,10 @@ class StudyResult(Result):
     """Both runs of the study, with the comparison table.
 
     ``success`` when both runs met a convergence criterion; ``status`` is the first run's that
-    did not (else `Status.SUCCESS`); ``message`` gives each run's.
+    did not (else `Status.SUCCESS`); ``message`` gives each run's. ``warmup_seconds`` is the
+    time of the warm-up before the timed runs (kernels compiled or loaded, the pool started),
+    ``solver_seconds`` the modelled time of one solver run, ``processors`` the modelled
+    processor count (2n).
     """
 
     rows: tuple[StudyRow, ...]
@@ -454,6 +508,9 @@ class StudyResult(Result):
     target_shape: Airfoil
     workers: int | None
     wall_time: float
+    warmup_seconds: float = 0.0
+    solver_seconds: float = SOLVER_SECONDS
+    processors: int = 0
 
     @property
     def success(self) -> bool:
@@ -472,11 +529,12 @@ class StudyResult(Result):
             "method",
             "iterations",
             "evaluations",
-            f"evals to rms {GOAL:g}",
-            "rounds (2n procs)",
-            "wall time [s]",
+            f"evals to rms {STUDY_GOAL:g}",
+            f"rounds ({self.processors} procs)",
+            "measured wall time [s]",
+            f"modelled time [s] ({self.processors} procs, {self.solver_seconds:g} s a run)",
             "rms dCp",
-            "rms dCp vs exact 2412",
+            "max shape error [c]",
         ]
         rows = [
             [
@@ -486,22 +544,58 @@ class StudyResult(Result):
                 "-" if r.evaluations_to_goal is None else r.evaluations_to_goal,
                 r.rounds,
                 r.wall_time,
+                r.modelled_time,
                 r.rms_dcp,
-                r.rms_dcp_exact,
+                r.max_shape_error,
             ]
             for r in self.rows
         ]
         return headers, rows
 
+    def summary(self) -> list[str]:
+        """The lines printed under the table: what is measured, what is modelled."""
+        par, seq = self.rows
+        where = (
+            f"on {self.workers} worker processes"
+            if self.workers and self.workers > 1
+            else "with its batches vectorized in this process"
+        )
+        hours = [r.modelled_time / 3600.0 for r in self.rows]
+        what = (
+            f"Numba kernels compiled or loaded here and in the {self.workers} workers, the pool "
+            "started"
+            if self.workers and self.workers > 1
+            else "Numba kernels compiled or loaded"
+        )
+        return [
+            f"Warm-up ({what}): {self.warmup_seconds:.2f} s, outside both timed runs.",
+            f"Measured on this machine ({os.cpu_count()} cores): the wall time of each run; "
+            f"PARQNM ran {where}, QNMDIF one point at a time in this process. PARQNM took "
+            f"{par.wall_time / seq.wall_time:.2f} of QNMDIF's wall time.",
+            f"Modelled, the paper's setting: {self.processors} processors (2n) and a solver of "
+            f"{self.solver_seconds:g} s a run; modelled time = rounds x {self.solver_seconds:g} s "
+            f"(a round: one solver run on the critical path; QNMDIF: every evaluation; PARQNM: "
+            f"every batch of up to {self.processors} points). PARQNM {hours[0]:.2f} h against "
+            f"QNMDIF {hours[1]:.2f} h ({par.rounds / seq.rounds:.3f} of the time).",
+        ]
+
     def to_dict(self) -> dict[str, Any]:
         par, seq = self.rows
         return to_jsonable(
             {
-                "study": "NACA 0012 to the Cp of NACA 2412 (CST-8 fit), alpha 4 deg, "
-                "16 CST variables",
-                "goal_rms_dcp": GOAL,
+                "study": "NACA 0012 to the Cp of the exact NACA 2412, alpha 4 deg, inviscid "
+                f"panel solver, parameterization {par_params(self)}",
+                "goal_rms_dcp": STUDY_GOAL,
                 "workers": self.workers,
+                "cores": os.cpu_count(),
+                "warmup_seconds": self.warmup_seconds,
+                "solver_seconds": self.solver_seconds,
+                "processors": self.processors,
                 "rounds_ratio": par.rounds / seq.rounds,
+                "measured_ratio": par.wall_time / seq.wall_time,
+                "modelled_time": {r.label: r.modelled_time for r in self.rows},
+                "measured_columns": ["wall_time"],
+                "modelled_columns": ["modelled_time"],
                 "wall_time": self.wall_time,
                 "rows": [dataclasses.asdict(r) for r in self.rows],
                 "runs": {k: v.to_dict() for k, v in self.runs.items()},
@@ -512,40 +606,96 @@ class StudyResult(Result):
         )
 
 
-def run(workers: int | None = None, maxfev: int = 800, quiet: bool = True) -> StudyResult:
-    """Run the study: PARQNM (in-process batches, or ``workers`` processes) and QNMDIF (serial)."""
+def par_params(study: StudyResult) -> str:
+    """The parameterization label of the study's runs (``design``'s default)."""
+    return next(iter(study.runs.values())).params
+
+
+def study_rounds(run: DesignResult, sequential: bool, processors: int) -> int:
+    """Rounds of one study run with ``processors`` processors: every evaluation for the
+    sequential QNMDIF; for PARQNM, each batch takes ``ceil(points / processors)`` rounds (its
+    first batch has 2n + 1 points: two on 2n processors), plus one for the preconditioning
+    batch of 2n panel solves."""
+    if sequential:
+        return run.evaluations
+    batches = run.result.evaluations.batch_computed
+    count = sum(-(-int(c) // processors) for c in batches if c > 0)
+    return count + (1 if run.preconditioning_evaluations and run.solver == "panel" else 0)
+
+
+def run(
+    workers: int | None = None,
+    maxfev: int = 800,
+    quiet: bool = True,
+    solver_seconds: float = SOLVER_SECONDS,
+) -> StudyResult:
+    """Run the study: PARQNM on ``workers`` processes (None: `default_workers`; 0 or 1: its
+    batches vectorized in this process) against QNMDIF, one point at a time in this process.
+
+    The target is the Cp of the exact NACA 2412 at 4 degrees; the parameterization is
+    `design`'s default. A warm-up comes first, timed on its own: short designs with both
+    methods compile (or load) the Numba kernels here and in every worker, and start the pool,
+    which both timed runs then use as they are.
+    """
     check_maxfev(maxfev)
-    if workers is not None and workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
+    workers = default_workers() if workers is None else workers
+    check_workers(workers)
+    check_solver_seconds(solver_seconds)
     t0 = time.perf_counter()
     start = naca("0012")
-    param, _ = CST.from_airfoil(start, 8)
-    target_shape = param.airfoil(param.fit(naca("2412")), "NACA 2412 (CST-8 fit)")
+    target_shape = naca("2412")
     target = TargetCp.from_airfoil(target_shape, 4.0)
-    exact = TargetCp.from_airfoil(naca("2412"), 4.0)
     options = {"maxfev": maxfev}
-    par_label = "PARQNM" if workers is None else f"PARQNM ({workers} processes)"
-    runs = {
-        par_label: design(
-            target, start, "cst:8", "parqnm", executor=workers, options=options, quiet=quiet
-        ),
-        "QNMDIF (serial)": design(target, start, "cst:8", "qnmdif", options=options, quiet=quiet),
-    }
+    par_label = f"PARQNM ({workers} processes)" if workers > 1 else "PARQNM (in-process)"
+    labels = {"parqnm": par_label, "qnmdif": "QNMDIF (serial)"}
+    with contextlib.ExitStack() as stack:
+        pool = stack.enter_context(process_pool(workers)) if workers > 1 else None
+        where = {"parqnm": pool, "qnmdif": None}
+        w0 = time.perf_counter()
+        for method, budget in _WARMUP_MAXFEV.items():
+            design(
+                target,
+                start,
+                method=method,
+                executor=where[method],
+                options={"maxfev": budget},
+                quiet=True,
+            )
+        warmup = time.perf_counter() - w0
+        runs = {
+            labels[m]: design(
+                target, start, method=m, executor=where[m], options=options, quiet=quiet
+            )
+            for m in ("parqnm", "qnmdif")
+        }
+    processors = 2 * int(np.asarray(runs[par_label].result.x).size)
     rows = []
     for label, r in runs.items():
+        n_rounds = study_rounds(r, label.startswith("QNMDIF"), processors)
         rows.append(
             StudyRow(
                 label,
                 int(r.result.nit),
                 r.evaluations,
-                rounds(r, sequential=label.startswith("QNMDIF")),
-                r.evaluations_to(GOAL),
+                n_rounds,
+                r.evaluations_to(STUDY_GOAL),
                 r.wall_time,
                 r.rms_dcp,
-                rms_against(exact, r.airfoil, r.xs),
+                rms_against(target, r.airfoil, r.xs),
+                n_rounds * float(solver_seconds),
+                shape_error(r.airfoil, target_shape),
             )
         )
-    return StudyResult(tuple(rows), runs, target_shape, workers, time.perf_counter() - t0)
+    return StudyResult(
+        tuple(rows),
+        runs,
+        target_shape,
+        workers,
+        time.perf_counter() - t0,
+        warmup,
+        float(solver_seconds),
+        processors,
+    )
 
 
 def write(study: StudyResult, out: str | Path) -> Path:
@@ -554,14 +704,11 @@ def write(study: StudyResult, out: str | Path) -> Path:
     for label, r in study.runs.items():
         r.airfoil.to_file(out / f"designed-{label.split()[0].lower()}.dat")
     headers, rows = study.table()
-    par, seq = study.rows
     notes = (
-        "NACA 0012 designed to the Cp of NACA 2412 at 4 deg (target shape: its CST-8 fit, so "
-        "the exact answer is in the design space), 16 CST variables, inviscid panel solver. "
-        f"Rounds: solver runs one after another with a processor per batch point (QNMDIF "
-        f"sequential: one per evaluation); PARQNM needs {par.rounds / seq.rounds:.2f} of "
-        "QNMDIF's. The last column compares the designed shape's Cp with that of the exact NACA "
-        "2412, which is not a CST-8 shape."
+        "NACA 0012 designed to the Cp of the exact NACA 2412 at 4 deg, inviscid panel solver, "
+        f"parameterization {par_params(study)}. " + " ".join(study.summary()) + " The last "
+        "column is the largest distance of the designed contour from the exact NACA 2412, in "
+        "chords."
     )
     return write_run_directory(
         out,
@@ -579,7 +726,18 @@ def write(study: StudyResult, out: str | Path) -> Path:
             Figure(
                 "convergence.png",
                 "rms Cp difference against evaluations and wall time",
-                convergence_figure(study.runs, GOAL),
+                convergence_figure(study.runs, STUDY_GOAL),
+            ),
+            Figure(
+                "times.png",
+                "Measured wall time on this machine and modelled time of the paper's setting",
+                study_times_figure(
+                    [r.label for r in study.rows],
+                    [r.wall_time for r in study.rows],
+                    [r.modelled_time for r in study.rows],
+                    study.processors,
+                    study.solver_seconds,
+                ),
             ),
         ],
         notes=notes,
