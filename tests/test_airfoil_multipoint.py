@@ -378,3 +378,23 @@ def test_xfoil_gives_every_point_in_one_process(fit, targets):
     np.testing.assert_allclose(real.cl, panel.cl, atol=2e-3)
     np.testing.assert_allclose(real.cm, panel.cm, atol=2e-3)
     np.testing.assert_allclose(real.cp[0, :, 5:-5], panel.cp[0, :, 5:-5], atol=2e-2)
+
+
+def test_a_multipoint_journal_resumes_and_binds_to_its_angles(tmp_path, capsys):
+    journal = tmp_path / "j.jsonl"
+    argv = ["airfoil", "design", "--start", "0012", "--target", "2412", "--params", "cst:4"]
+    argv += ["--rms-goal", "0.05", "--journal", journal, "--json"]
+    first = json.loads(_cli(capsys, [*argv, "--alpha", "2", "6", "--out", tmp_path / "a"]))
+    again = json.loads(_cli(capsys, [*argv, "--alpha", "2", "6", "--out", tmp_path / "b"]))
+    assert again["points"] == first["points"] and again["evaluations"] == first["evaluations"]
+    stats = json.loads((tmp_path / "b" / "result.json").read_text())["run"]["optimize"]
+    assert stats["evaluations"]["computed"] == 0 and stats["evaluations"]["replayed"] > 0
+    # the same journal for other angles is another problem
+    one_error_line(
+        capsys, [*argv, "--alpha", "2", "8", "--out", tmp_path / "c"], "objective.target"
+    )
+
+
+def _cli(capsys, argv):
+    assert main([str(a) for a in argv]) == 0
+    return capsys.readouterr().out
