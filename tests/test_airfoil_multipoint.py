@@ -398,3 +398,20 @@ def test_a_multipoint_journal_resumes_and_binds_to_its_angles(tmp_path, capsys):
 def _cli(capsys, argv):
     assert main([str(a) for a in argv]) == 0
     return capsys.readouterr().out
+
+
+def test_objective_residuals_square_to_the_objective(fit, targets):
+    """For a least-squares method on the whole objective: Cp residuals, thickness shortfalls
+    and constraint violations, whose sum of squares is the objective."""
+    param, x0, v, _ = fit
+    fun = CpMismatch(
+        targets,
+        param,
+        min_thickness=0.125,
+        constraints=Constraints(cl_max=[0.1, 0.5, 0.9], cm_min=-0.05, min_max_thickness=0.13),
+    )
+    V = np.vstack([x0, v, 0.5 * (x0 + v)])
+    R = fun.objective_residuals(V)
+    assert R.shape == (3, 360 + 61 + 4 * 3 + 2)
+    np.testing.assert_allclose(np.sum(R**2, axis=1), fun(V), rtol=1e-12)
+    assert np.all(fun(V) > fun.mismatch(V))  # every bound and the floor act on these

@@ -711,6 +711,60 @@ class CpMismatch:
             out = out + self.constraints.penalty(values.cl, values.cm, t.max(axis=1))
         return out
 
+    def penalty_residuals(self, values: PointValues) -> np.ndarray:
+        """Residuals whose sum of squares is `penalties`: ``sqrt(penalty)`` times each thickness
+        shortfall (stations, then trailing edge), then ``sqrt(weight)`` times each constraint
+        violation (`Constraints.violations`), ``(k, len(xs) + 1 [+ 4 m + 2])``: for a
+        least-squares method on the whole objective."""
+        t = self.thickness(values.X, values.Y)
+        floor = np.asarray(self.min_thickness, dtype=float)
+        parts = [np.sqrt(self.penalty) * np.maximum(floor - t, 0.0)]
+        if self.constraints is not None:
+            v = self.constraints.violations(values.cl, values.cm, t.max(axis=1))
+            parts.append(np.sqrt(self.constraints.weight) * v)
+        return np.hstack(parts)
+
+    def objective_residuals(self, V: np.ndarray) -> np.ndarray:
+        """The Cp `residuals` followed by the `penalty_residuals`: their sum of squares is the
+        objective (`evaluate`), ``(k, ...)``, from one solve."""
+        values = self.solve(np.atleast_2d(np.asarray(V, dtype=float)))
+        R = self.residuals_of(*self.station_cp(values))
+        return np.hstack([R, self.penalty_residuals(values)])
+
+    def points_of(
+        self, values: PointValues, cp_upper: np.ndarray, cp_lower: np.ndarray, row: int = 0
+    ) -> tuple[DesignPoint, ...]:
+        """The `DesignPoint` of every design point for design ``row`` of a solved batch
+        (``cp_upper``, ``cp_lower`` from `station_cp`)."""
+        tu, tl = self._target()
+        w = self.point_weights
+        out = []
+        for j, p in enumerate(self.targets):
+            du, dl = cp_upper[row, j] - tu[j], cp_lower[row, j] - tl[j]
+            out.append(
+                DesignPoint(
+                    target=p,
+                    weight=float(w[j]),
+                    xs=self.xs,
+                    cp_upper=cp_upper[row, j],
+                    cp_lower=cp_lower[row, j],
+                    rms_dcp=float(np.sqrt(0.5 * (np.mean(du**2) + np.mean(dl**2)))),
+                    cl=float(values.cl[row, j]),
+                    cm=float(values.cm[row, j]),
+                    cd=None if values.cd is None else float(values.cd[row, j]),
+                )
+            )
+        return tuple(out)
+
+    def constraint_rows(self, values: PointValues, row: int = 0) -> tuple[dict[str, Any], ...]:
+        """`Constraints.report` for design ``row`` of a solved batch (empty without
+        constraints)."""
+        if self.constraints is None:
+            return ()
+        r = slice(row, row + 1)
+        tmax = float(self.thickness(values.X[r], values.Y[r]).max())
+        return tuple(self.constraints.report(self.alphas, values.cl[row], values.cm[row], tmax))
+
     def evaluate(self, V: np.ndarray) -> np.ndarray:
         """Objective values of a batch, ``(k,)``."""
         V = np.atleast_2d(np.asarray(V, dtype=float))
@@ -1233,30 +1287,8 @@ def design(
     name = f"design ({start.name} to {target.name}, alpha {alphas})"
     v = param.to_base(res.x) if isinstance(param, Preconditioned) else np.asarray(res.x)
     designed = param.airfoil(res.x, name)
-    tdu, tdl = fun._target()
-    w = fun.point_weights
-    designed_points = tuple(
-        DesignPoint(
-            target=p,
-            weight=float(w[j]),
-            xs=xs,
-            cp_upper=cu[0, j],
-            cp_lower=cl[0, j],
-            rms_dcp=float(
-                np.sqrt(0.5 * np.mean((cu[0, j] - tdu[j]) ** 2 + (cl[0, j] - tdl[j]) ** 2))
-            ),
-            cl=float(solved.cl[0, j]),
-            cm=float(solved.cm[0, j]),
-            cd=None if solved.cd is None else float(solved.cd[0, j]),
-        )
-        for j, p in enumerate(points)
-    )
-    tmax = float(fun.thickness(solved.X[:1], solved.Y[:1]).max())
-    rows = (
-        ()
-        if constraints is None
-        else tuple(constraints.report(fun.alphas, solved.cl[0], solved.cm[0], tmax))
-    )
+    designed_points = fun.points_of(solved, cu, cl)
+    rows = fun.constraint_rows(solved)
     shape = target.shape
     return DesignResult(
         airfoil=designed,
