@@ -107,10 +107,14 @@ def solver_speed(repeats: int):
     xfoil.sweep(foils[:XFOIL_THREADS], [4.0], executor=XFOIL_THREADS)
     warm_xfoil = time.perf_counter() - t0
 
+    # XFOIL's strictest side-by-side time: the batch in XFOIL_THREADS running processes at once
+    halves = [foils[k::XFOIL_THREADS] for k in range(XFOIL_THREADS)]
+    pool = ThreadPoolExecutor(XFOIL_THREADS)
     cases = {
         "xfoil one": lambda: xfoil.run_many(foils[:1], [4.0]),
         "xfoil fifty": lambda: xfoil.run_many(foils, [4.0]),
         "xfoil sweep": lambda: xfoil.sweep(foils, [4.0], executor=XFOIL_THREADS),
+        "xfoil halves": lambda: list(pool.map(lambda fs: xfoil.run_many(fs, [4.0]), halves)),
         "analyze single": (fresh, lambda fs: [analyze(f, 4.0) for f in fs]),
         "analyze batched": (fresh, lambda fs: analyze(fs, 4.0)),
         "raw single": lambda: [solve_arrays(x, y, 4.0) for x, y in zip(X, Y, strict=True)],
@@ -118,6 +122,7 @@ def solver_speed(repeats: int):
         "raw batched": lambda: solve_arrays(X, Y, 4.0),
     }
     t = _interleaved_best(cases, repeats)
+    pool.shutdown()
     one = t["xfoil one"]
     x_new = (t["xfoil fifty"] - one) / (n - 1)
     per = {k: v / n for k, v in t.items()}
@@ -134,6 +139,10 @@ def solver_speed(repeats: int):
         row("XFOIL, one process per geometry", one),
         row("XFOIL, new geometry in a running process", x_new, "anchor 4 ms"),
         row(f"XFOIL, xfoil.sweep() on {XFOIL_THREADS} threads (a process each)", sweep),
+        row(
+            f"XFOIL, run_many() in {XFOIL_THREADS} processes at once ({n // XFOIL_THREADS} each)",
+            per["xfoil halves"],
+        ),
         row("panel, solve_arrays() one per call", per["raw single"], "<= 0.25 (new geometry)"),
         row(f"panel, solve_arrays() {n} in one call, 1 thread", per["raw one thread"]),
         row(
@@ -159,7 +168,9 @@ def solver_speed(repeats: int):
         f"machine's cores) compares it with xfoil.sweep() on {XFOIL_THREADS} threads, each "
         f"running one XFOIL process a geometry: {per['analyze batched'] / sweep:.3f} "
         f"(**{'met' if met else 'not met'}**). Against a new geometry inside one running XFOIL "
-        f"process, which pays no process start, it is {per['analyze batched'] / x_new:.3f}. "
+        f"process, which pays no process start, it is {per['analyze batched'] / x_new:.3f}, "
+        f"and against the batch in {XFOIL_THREADS} such processes side by side (XFOIL on the "
+        f"same cores) {per['analyze batched'] / per['xfoil halves']:.3f}. "
         f"A batched call splits its geometries over {threads} threads (the processors of this "
         "machine; 1 inside the engine's worker processes). Every round of the "
         f"{repeats} ran every row once, and each row keeps its best round. Warm-up, before "

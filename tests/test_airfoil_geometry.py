@@ -495,6 +495,10 @@ def test_leading_edges_keep_what_they_find_and_group_node_counts():
         assert abs(f.le_arc - a.le_arc) <= 1e-12 and np.allclose(p, a.le_point, atol=1e-12)
         assert "_splines" not in f.__dict__  # both kept on the airfoil
     np.testing.assert_allclose(leading_edges(fresh), points, atol=0)  # from the cache
+    known = Airfoil(foils[0].x, foils[0].y)
+    arc = known.le_arc  # found on its own spline: kept as it is
+    np.testing.assert_array_equal(leading_edges([known, fresh[2]]), [known.le_point, points[2]])
+    assert known.le_arc == arc
     x, y = foils[0].x.copy(), foils[0].y.copy()
     x[7], y[7] = x[6], y[6]
     with pytest.raises(InputError, match="'bad'.*consecutive nodes coincide"):

@@ -249,7 +249,7 @@ def leading_edge_arrays(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.nd
     def piece(idx: np.ndarray, at: np.ndarray):
         """Coefficients ``(4, 2, m)`` of the pieces holding ``at`` (as `_cubic`), and the
         offsets ``at`` minus their first knots."""
-        k = np.clip(np.sum(S[idx] < at[:, None], axis=1) - 1, 0, n - 2)
+        k = np.minimum(np.maximum(np.count_nonzero(S[idx] < at[:, None], axis=1) - 1, 0), n - 2)
         return C[:, :, idx, k], at - S[idx, k]
 
     for _ in range(_LE_ITERATIONS):
@@ -263,8 +263,7 @@ def leading_edge_arrays(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.nd
         grad = r[0] * p1[0] + r[1] * p1[1]
         h = p1[0] * p1[0] + p1[1] * p1[1] + (r[0] * p2[0] + r[1] * p2[1])
         newton = h < 0  # elsewhere: not a maximum of the distance, the per-contour search
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = -grad / h
+        step = -grad / np.where(newton, h, -1.0)
         ta = np.minimum(np.maximum(ta + step, lo[active]), hi[active])
         t[active] = ta
         done = newton & (np.abs(step) <= tol[active])
@@ -286,7 +285,8 @@ def leading_edges(airfoils: Sequence[Airfoil]) -> np.ndarray:
 
     Airfoils with the same node count whose leading edge is not known yet go through
     `leading_edge_arrays` together; each keeps what was found (its `Airfoil.le_arc` and
-    `Airfoil.le_point` then cost nothing). The points equal `Airfoil.le_point` to rounding.
+    `Airfoil.le_point` then cost nothing). An airfoil whose leading edge is known keeps it.
+    The points equal `Airfoil.le_point` to rounding.
 
     Raises
     ------
@@ -297,9 +297,8 @@ def leading_edges(airfoils: Sequence[Airfoil]) -> np.ndarray:
     out = np.empty((len(foils), 2))
     groups: dict[int, list[int]] = {}
     for k, a in enumerate(foils):
-        cached = a.__dict__.get("_le_point")
-        if cached is not None:
-            out[k] = cached
+        if "_le_point" in a.__dict__ or np.isfinite(a._le):  # known: never searched again
+            out[k] = a.le_point
         else:
             groups.setdefault(a.n_points, []).append(k)
     for ks in groups.values():

@@ -533,7 +533,9 @@ def analyze(
     ----------
     airfoils : Airfoil or sequence of Airfoil
         Solved on their own nodes (call `Airfoil.repanel` first for a fresh paneling). Airfoils
-        with the same number of nodes are solved as one batched linear-algebra call.
+        with the same number of nodes are solved as one batched linear-algebra call, their
+        leading edges (for the chord and the quarter-chord point) found in one batched search
+        (`aerolab.airfoil.geometry.leading_edges`, kept on each airfoil).
     alpha_deg : float or array_like
         Angle(s) of attack in degrees, relative to the x axis of the coordinates.
     mach : float
@@ -551,6 +553,9 @@ def analyze(
     InputError
         No airfoils, a Mach number outside [0, 1), an angle that is not finite, or a contour
         that encloses less than `MIN_AREA` chord^2 (no thickness).
+    EvaluationError
+        A contour the solver cannot solve (two consecutive nodes at the same point, a singular
+        system).
     """
     single = isinstance(airfoils, Airfoil)
     foils: list[Airfoil] = [airfoils] if single else list(airfoils)
