@@ -419,7 +419,7 @@ def _le_sections(n_panels: int) -> list[Airfoil]:
     cst = [Airfoil(x, y, f"CST {k}") for k, (x, y) in enumerate(zip(X, Y, strict=True))]
     out += [a.repanel(n_panels) for a in cst]
     base = naca("2412", n_panels)
-    out += [base.rotate(a) for a in (10.0, -30.0, 90.0, 170.0)]
+    out += [base.rotate(a) for a in (10.0, -30.0, 90.0, 170.0)] + [base.reversed()]
     out += [Airfoil(3.0 * base.x - 7.0, 3.0 * base.y + 2.0, "moved"), base.scale(1e-3)]
     out += [naca("4415", 40).repanel(n_panels, spacing="uniform")]
     return out
@@ -483,7 +483,8 @@ def test_spline_coefficients_are_scipys_cubic_spline():
         np.testing.assert_allclose(C[:, :, row], ref.transpose(0, 2, 1), rtol=1e-12, atol=1e-12)
 
 
-def test_leading_edges_keep_what_they_find_and_group_node_counts():
+def test_leading_edges_keep_what_they_find_and_group_node_counts(monkeypatch):
+    from aerolab.airfoil import geometry
     from aerolab.airfoil.geometry import leading_edges
 
     foils = [naca("2412", 60), naca("0012", 100), naca("4415", 60).rotate(5.0)]
@@ -495,6 +496,9 @@ def test_leading_edges_keep_what_they_find_and_group_node_counts():
         assert abs(f.le_arc - a.le_arc) <= 1e-12 and np.allclose(p, a.le_point, atol=1e-12)
         assert "_splines" not in f.__dict__  # both kept on the airfoil
     np.testing.assert_allclose(leading_edges(fresh), points, atol=0)  # from the cache
+    monkeypatch.setattr(geometry, "LE_BATCH_NODES", 130)  # two airfoils of 61 nodes a batch
+    again = [Airfoil(a.x, a.y) for a in foils + foils]
+    np.testing.assert_array_equal(leading_edges(again), np.vstack([points, points]))
     known = Airfoil(foils[0].x, foils[0].y)
     arc = known.le_arc  # found on its own spline: kept as it is
     np.testing.assert_array_equal(leading_edges([known, fresh[2]]), [known.le_point, points[2]])

@@ -280,13 +280,18 @@ def leading_edge_arrays(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.nd
     return arc, point
 
 
+#: Contour nodes `leading_edges` searches in one batch (the spline coefficients of a batch take
+#: 64 bytes a node: 32 MiB; 3,200 contours of 160 panels).
+LE_BATCH_NODES = 1 << 19
+
+
 def leading_edges(airfoils: Sequence[Airfoil]) -> np.ndarray:
     """The leading-edge points of many airfoils, shape ``(g, 2)``, found in batches.
 
     Airfoils with the same node count whose leading edge is not known yet go through
-    `leading_edge_arrays` together; each keeps what was found (its `Airfoil.le_arc` and
-    `Airfoil.le_point` then cost nothing). An airfoil whose leading edge is known keeps it.
-    The points equal `Airfoil.le_point` to rounding.
+    `leading_edge_arrays` together, in batches of at most `LE_BATCH_NODES` nodes; each keeps
+    what was found (its `Airfoil.le_arc` and `Airfoil.le_point` then cost nothing). An airfoil
+    whose leading edge is known keeps it. The points equal `Airfoil.le_point` to rounding.
 
     Raises
     ------
@@ -301,7 +306,12 @@ def leading_edges(airfoils: Sequence[Airfoil]) -> np.ndarray:
             out[k] = a.le_point
         else:
             groups.setdefault(a.n_points, []).append(k)
-    for ks in groups.values():
+    chunks = [
+        ks[i : i + max(1, LE_BATCH_NODES // n)]
+        for n, ks in groups.items()
+        for i in range(0, len(ks), max(1, LE_BATCH_NODES // n))
+    ]
+    for ks in chunks:
         X = np.stack([foils[k].x for k in ks])
         Y = np.stack([foils[k].y for k in ks])
         try:
