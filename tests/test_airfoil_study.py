@@ -133,8 +133,10 @@ def test_rounds_count_batches_of_up_to_2n_points():
         ),
     )
     # 33 points on 32 processors: two rounds; a cached batch (0): none; + the preconditioning
-    assert airfoil_design.study_rounds(run, False, 32) == 2 + 1 + 1 + 1 + 2 + 2 + 1
-    assert airfoil_design.study_rounds(run, True, 32) == 400
+    assert airfoil_design.rounds(run, False, 32) == 2 + 1 + 1 + 1 + 2 + 2 + 1
+    assert airfoil_design.rounds(run, True, 32) == 400
+    run.result.x = [0.0] * 16  # by default 2n processors
+    assert airfoil_design.rounds(run, False) == airfoil_design.rounds(run, False, 32)
 
 
 @pytest.mark.parametrize(

@@ -77,14 +77,6 @@ MAX_DESIGN_POINTS = 20
 MAX_TE_GAP = 0.1
 
 
-def rounds(run: DesignResult, sequential: bool) -> int:
-    """Solver runs on the critical path with one processor per point of a batch."""
-    if sequential:
-        return run.evaluations
-    batches = sum(1 for c in run.result.evaluations.batch_computed if c > 0)
-    return batches + (1 if run.preconditioning_evaluations and run.solver == "panel" else 0)
-
-
 # ----------------------------------------------------------------------------- one design
 def write_design(run: DesignResult, out: str | Path, summary: dict[str, Any]) -> Path:
     """Run directory of one design: ``designed.dat``, ``cp.png`` (target and achieved Cp with
@@ -611,13 +603,15 @@ def par_params(study: StudyResult) -> str:
     return next(iter(study.runs.values())).params
 
 
-def study_rounds(run: DesignResult, sequential: bool, processors: int) -> int:
-    """Rounds of one study run with ``processors`` processors: every evaluation for the
-    sequential QNMDIF; for PARQNM, each batch takes ``ceil(points / processors)`` rounds (its
-    first batch has 2n + 1 points: two on 2n processors), plus one for the preconditioning
-    batch of 2n panel solves."""
+def rounds(run: DesignResult, sequential: bool, processors: int | None = None) -> int:
+    """Solver runs on the critical path with ``processors`` processors (default 2n, n the
+    run's variables): every evaluation for the sequential QNMDIF; for PARQNM, each batch takes
+    ``ceil(points / processors)`` rounds (its first batch has 2n + 1 points: two on 2n
+    processors), plus one for the preconditioning batch of 2n panel solves."""
     if sequential:
         return run.evaluations
+    if processors is None:
+        processors = 2 * int(np.asarray(run.result.x).size)
     batches = run.result.evaluations.batch_computed
     count = sum(-(-int(c) // processors) for c in batches if c > 0)
     return count + (1 if run.preconditioning_evaluations and run.solver == "panel" else 0)
@@ -671,7 +665,7 @@ def run(
     processors = 2 * int(np.asarray(runs[par_label].result.x).size)
     rows = []
     for label, r in runs.items():
-        n_rounds = study_rounds(r, label.startswith("QNMDIF"), processors)
+        n_rounds = rounds(r, label.startswith("QNMDIF"), processors)
         rows.append(
             StudyRow(
                 label,
