@@ -235,3 +235,22 @@ def test_qnmdif_designs_an_airfoil_with_either_line_search():
         assert run.rms_dcp < 1e-6
         assert run.evaluations <= 400
         assert set(run.result.evaluations.batch_computed) <= {0, 1}
+
+
+def test_parabolic_steps_around_failed_evaluations():
+    # f = (q - 3)^2 along the line, failing (inf) beyond q = 1.5: the best point below the
+    # failures is taken; failing at the first trial q = 1 (and only there): it steps back
+    def failing_beyond(x):
+        return np.inf if x[0] > 1.5 else float((x[0] - 3.0) ** 2)
+
+    x, p = np.zeros(1), np.array([1.0])
+    with np.errstate(all="raise"):
+        line, asked = _line(linesearch.parabolic, failing_beyond, x, p, slope=-6.0)
+    assert 1.0 <= line.q <= 1.5 and np.isfinite(line.f) and asked <= 20
+
+    def failing_at_one(x):
+        return np.inf if abs(x[0] - 1.0) < 1e-12 else float((x[0] - 0.3) ** 2)
+
+    with np.errstate(all="raise"):
+        line, asked = _line(linesearch.parabolic, failing_at_one, x, p, slope=-0.6)
+    assert line.q == pytest.approx(0.3, rel=1e-6) and asked <= 4

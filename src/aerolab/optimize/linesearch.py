@@ -160,12 +160,17 @@ def _through_three(q: list[float], f: list[float]) -> _Parabola | None:
 def _model(qs: list[float], fs: list[float], i: int, f0: float, slope: float):
     """The parabola that models f along the line around the best point ``qs[i]``: through it and
     its two neighbours when it has both, through the last three points when it is the farthest,
-    else through f0 with the slope at 0 and the nearest trial."""
+    else (or where one of those failed) through f0 with the slope at 0 and the best trial (the
+    nearest one while none is lower than f0)."""
+    model = None
     if 0 < i < len(qs) - 1:
-        return _through_three(qs[i - 1 : i + 2], fs[i - 1 : i + 2])
-    if i >= 2:
-        return _through_three(qs[i - 2 : i + 1], fs[i - 2 : i + 1])
-    return _through_slope(f0, slope, qs[1], fs[1])
+        model = _through_three(qs[i - 1 : i + 2], fs[i - 1 : i + 2])
+    elif i >= 2:
+        model = _through_three(qs[i - 2 : i + 1], fs[i - 2 : i + 1])
+    if model is None:
+        k = max(i, 1)
+        model = _through_slope(f0, slope, qs[k], fs[k])
+    return model
 
 
 def _moving_range(x: np.ndarray, p: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> float:
@@ -222,9 +227,11 @@ def parabolic(
         xt = np.clip(x + t * p, lb, ub)
         if np.max(np.abs(xt - x)) <= 1e-14 * (1 + np.max(np.abs(x))):
             break  # the step no longer moves the point
+        j = int(np.searchsorted(qs, t))
+        if any(abs(t - qs[k]) <= 1e-14 * t for k in (j - 1, j) if 0 <= k < len(qs)):
+            break  # a step already tried (rounding): nothing new to learn
         ft = float((yield Ask(xt[None, :]))[0])
         trials += 1
-        j = int(np.searchsorted(qs, t))
         qs.insert(j, t)
         fs.insert(j, ft if np.isfinite(ft) else np.inf)
         xs.insert(j, xt)
