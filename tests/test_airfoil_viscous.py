@@ -126,3 +126,157 @@ def test_bad_point_timeout_is_an_input_error():
 
     with pytest.raises(InputError, match="point_timeout"):
         xfoil.run(naca("0012"), [2.0], point_timeout=-1)
+
+
+# ----------------------------------------------------------------------------- viscous design
+RE, ALPHA, PANELS = 1e6, 4.0, 120
+
+
+@pytest.fixture(scope="module")
+def cst8():
+    """CST-8 of NACA 0012 (the start) and NACA 2412 as its CST-8 fit (a realizable target)."""
+    from aerolab.airfoil.parameterization import CST
+
+    start = naca("0012", 160)
+    param, x0 = CST.from_airfoil(start, 8)
+    return start, param, x0, param.airfoil(param.fit(naca("2412")), "NACA 2412 (CST-8 fit)")
+
+
+def test_viscous_design_reaches_a_realizable_viscous_target(cst8):
+    from aerolab.airfoil.geometry import shape_error
+    from aerolab.airfoil.inverse import TargetCp, _interp, design, split_surfaces
+
+    start, _, _, shape = cst8
+    target = TargetCp.from_airfoil(shape, ALPHA, solver="xfoil", re=RE, xfoil_panels=PANELS)
+    run = design(
+        target,
+        start,
+        "cst:8",
+        solver="xfoil",
+        re=RE,
+        xfoil_panels=PANELS,
+        rms_goal=3e-3,
+        options={"maxfev": 800},
+    )
+    assert run.rms_dcp_start > 0.1
+    assert run.rms_dcp <= 3e-3 and run.re == RE
+    # the designed shape on its own, in a fresh XFOIL run: its viscous Cp matches the target's
+    ref = xfoil.run(shape, [ALPHA], re=RE, n_panels=PANELS, cp=True)
+    got = xfoil.run(run.airfoil, [ALPHA], re=RE, n_panels=PANELS, cp=True)
+    assert got.success and ref.success
+    (xu, cu), (xl, cl) = split_surfaces(got.x, got.cp[0])
+    tu, tl = target.at(run.xs)
+    du, dl = _interp(run.xs, xu, cu) - tu, _interp(run.xs, xl, cl) - tl
+    rms = float(np.sqrt(0.5 * (np.mean(du**2) + np.mean(dl**2))))
+    assert rms == pytest.approx(run.rms_dcp, rel=0.02)
+    assert got.cl[0] == pytest.approx(ref.cl[0], abs=0.01)  # start: CL 0.44 against 0.69
+    assert got.cd[0] == pytest.approx(ref.cd[0], rel=0.03)
+    assert got.xtr_top[0] == pytest.approx(ref.xtr_top[0], abs=0.03)
+    assert shape_error(run.airfoil, shape) < 4e-3  # start: 2.0e-2 (the camber)
+    d = run.to_dict()
+    assert d["re"] == RE and d["ncrit"] == 9.0
+    assert (
+        d["failed_evaluations"]
+        == run.result.evaluations.failed
+        == len(run.result.evaluations.errors)
+    )
+
+
+def test_a_failed_viscous_point_is_flagged_with_xfoils_words_and_the_batch_kept(cst8):
+    from aerolab.airfoil.inverse import CpMismatch, TargetCp
+    from aerolab.optimize.evaluate import BatchFailures, Evaluator
+
+    start, param, x0, shape = cst8
+    target = TargetCp.from_airfoil(shape, ALPHA, solver="xfoil", re=RE, xfoil_panels=PANELS)
+    fun = CpMismatch(target, param, "xfoil", re=RE, xfoil_panels=PANELS)
+    # a wavy contour (CST coefficients +-0.35 in turn) on which XFOIL's boundary layer does not
+    # converge at 4 degrees (nor with +-0.25 ... 0.5)
+    bad = x0 + 0.35 * (-1.0) ** np.arange(x0.size)
+    V = np.vstack([x0, bad, 0.5 * (x0 + param.fit(shape))])
+    with pytest.raises(BatchFailures) as info:
+        fun.evaluate(V)
+    assert info.value.errors[0] is None and info.value.errors[2] is None
+    assert "VISCAL: Convergence failed" in info.value.errors[1]
+    with Evaluator(fun, x0.size, vectorized=True) as ev:
+        values, errors = ev.evaluate(V)
+        stats = ev.stats
+    assert stats.computed == 3 and stats.failed == 1  # one batch, nothing evaluated again
+    assert errors[1] == stats.errors[0] and "VISCAL" in errors[1]
+    assert values[1] == np.inf
+    # the others are exactly what they are alone (XFOIL starts each design afresh)
+    assert values[0] == fun(V[0]) and values[2] == fun(V[2])
+    assert values[0] > values[2] > 0
+
+
+def test_cli_viscous_design_on_workers_goes_on_past_hung_points(hanging_xfoil, tmp_path):
+    import subprocess
+
+    hanging_xfoil("LOAD a3.dat")  # the 4th design of every chunk of 4 or more hangs
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable, "-m", "aerolab", "airfoil", "design", "--start", "NACA0012",
+        "--target", "NACA2412", "--alpha", "3", "--re", "1e6", "--panels", "100",
+        "--params", "cst:3", "--maxfev", "60", "--timeout", "1", "--workers", "2",
+        "--out", str(out), "--json",
+    ]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert summary["solver"] == "xfoil" and summary["re"] == 1e6
+    assert summary["iterations"] >= 2 and summary["rms_dcp"] < 0.5 * summary["rms_dcp_start"]
+    assert summary["failed_evaluations"] >= 2
+    texts = [f["error"] for f in summary["failures"]]
+    assert any("timed out after 1 s" in t for t in texts)
+    saved = json.loads((out / "result.json").read_text())
+    assert saved["failures"] == summary["failures"]
+    assert saved["run"]["optimize"]["evaluations"]["failed"] == summary["failed_evaluations"]
+
+
+def test_viscous_options_are_checked(tmp_path):
+    import subprocess
+
+    from aerolab.errors import InputError
+    from aerolab.studies.airfoil_design import check_viscous
+
+    cmd = [sys.executable, "-m", "aerolab", "airfoil", "design", "--start", "0012"]
+    cmd += ["--target", "2412", "--alpha", "2", "--out", str(tmp_path / "r")]
+    proc = subprocess.run(
+        cmd + ["--re", "1e6", "--solver", "panel"], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 2 and "--re needs --solver xfoil" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "r").exists()
+    for args, word in (
+        (("xfoil", 10.0, 9.0, 30.0), "--re must be in"),
+        (("xfoil", 1e6, 0.0, 30.0), "--ncrit must be in"),
+        (("xfoil", 1e6, 9.0, -1.0), "--timeout must be in"),
+        (("xfoil", 1e6, 9.0, float("nan")), "--timeout"),
+    ):
+        with pytest.raises(InputError, match=word):
+            check_viscous(*args)
+    check_viscous("xfoil", 1e6, 9.0, 0.5)
+
+
+def _fails_where_negative(X):
+    """A vectorized objective that fails on the points whose first coordinate is negative."""
+    from aerolab.optimize.evaluate import BatchFailures
+
+    X = np.atleast_2d(X)
+    errors = [f"negative x0 {x[0]:g}" if x[0] < 0 else None for x in X]
+    values = np.sum(X**2, axis=1)
+    if any(errors):
+        raise BatchFailures(values, errors)
+    return values
+
+
+@pytest.mark.parametrize("executor", [None, 2])
+def test_evaluator_keeps_the_good_points_of_a_partly_failed_batch(executor):
+    from aerolab.optimize.evaluate import Evaluator
+
+    X = np.array([[1.0, 2.0], [-1.0, 0.0], [3.0, 1.0], [-2.0, 5.0], [0.5, 0.5]])
+    with Evaluator(_fails_where_negative, 2, executor=executor, vectorized=True) as ev:
+        values, errors = ev.evaluate(X)
+        stats = ev.stats
+    np.testing.assert_array_equal(values, [5.0, np.inf, 10.0, np.inf, 0.5])
+    assert errors == [None, "negative x0 -1", None, "negative x0 -2", None]
+    assert stats.computed == 5 and stats.failed == 2  # no point evaluated twice
+    assert sorted(stats.errors) == ["negative x0 -1", "negative x0 -2"]

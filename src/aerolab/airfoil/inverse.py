@@ -38,6 +38,7 @@ from aerolab.airfoil.panel import solve_arrays
 from aerolab.airfoil.parameterization import Parameterization, parse_spec
 from aerolab.errors import EvaluationError, InputError
 from aerolab.optimize import minimize
+from aerolab.optimize.evaluate import BatchFailures
 from aerolab.optimize.executors import ExecutorLike
 from aerolab.optimize.result import OptimizeResult
 from aerolab.parameters import Parameter, Parameters
@@ -199,15 +200,42 @@ class TargetCp:
 
     @classmethod
     def from_airfoil(
-        cls, airfoil: Airfoil, alpha_deg: float, mach: float = 0.0, solver: str = "panel"
+        cls,
+        airfoil: Airfoil,
+        alpha_deg: float,
+        mach: float = 0.0,
+        solver: str = "panel",
+        re: float | None = None,
+        ncrit: float = 9.0,
+        xfoil_panels: int = 0,
+        timeout: float = 30.0,
     ) -> TargetCp:
-        """The Cp of ``airfoil`` at ``alpha_deg`` from the panel solver (or XFOIL, inviscid)."""
+        """The Cp of ``airfoil`` at ``alpha_deg`` from the panel solver or XFOIL.
+
+        With ``solver="xfoil"``: inviscid on the airfoil's own nodes, or viscous with ``re`` (and
+        ``ncrit``), XFOIL repaneling it (PANE) with ``xfoil_panels`` nodes (0: 160), the node rule
+        `CpMismatch` gives the designs; ``timeout`` is XFOIL's per-point limit in seconds.
+        """
         if solver == "xfoil":
-            res = xfoil.run(airfoil, [alpha_deg], mach=mach, cp=True)
+            res = xfoil.run(
+                airfoil,
+                [alpha_deg],
+                re=re,
+                mach=mach,
+                ncrit=ncrit,
+                cp=True,
+                repanel=re is not None or xfoil_panels > 0,
+                n_panels=int(xfoil_panels) or 160,
+                point_timeout=timeout,
+            )
             if not res.converged[0] or res.cp is None or res.cp[0] is None:
-                raise EvaluationError(f"XFOIL gave no Cp for the target {airfoil.name}")
+                raise EvaluationError(
+                    f"XFOIL gave no Cp for the target {airfoil.name}: {res.reasons[0]}"
+                )
             x, cp = res.x, res.cp[0]
         elif solver == "panel":
+            if re is not None:
+                raise InputError("a viscous target (re) needs solver='xfoil'")
             _, _, cpa, _ = solve_arrays(airfoil.x, airfoil.y, alpha_deg, mach, chord=1.0)
             x, cp = airfoil.x, cpa[0, 0]
         else:
@@ -504,6 +532,18 @@ class PointValues:
     cd: np.ndarray | None = None
 
 
+class DesignFailures(EvaluationError):
+    """XFOIL failed on some designs of a batch: ``errors`` (per design, None where it solved)
+    and the batch's `PointValues` ``values``, NaN for the failed designs."""
+
+    def __init__(self, errors: list[str | None], values: PointValues) -> None:
+        first = next(e for e in errors if e is not None)
+        bad = sum(e is not None for e in errors)
+        more = f" (and {bad - 1} more of {len(errors)} designs)" if bad > 1 else ""
+        super().__init__(first + more)
+        self.errors, self.values = errors, values
+
+
 @dataclass(frozen=True, eq=False)
 class CpMismatch:
     """The inverse-design objective: mean square Cp difference plus a thickness penalty.
@@ -517,8 +557,8 @@ class CpMismatch:
     solver : {"panel", "xfoil"}
         The inviscid panel method (default; a batch is one vectorized solve, every design
         point included: each angle is a combination of the same two unit solutions) or the
-        real XFOIL (inviscid, on the design's own nodes; a batch is one XFOIL process, at every
-        angle).
+        real XFOIL (a batch is one XFOIL process, at every angle): inviscid on the design's own
+        nodes, or viscous with ``re``.
     xs : ndarray
         Common x stations (`stations`).
     min_thickness : float or ndarray
@@ -528,7 +568,8 @@ class CpMismatch:
     penalty : float
         Weight of the sum of squared thickness shortfalls.
     xfoil_timeout : float
-        Seconds per XFOIL run.
+        Seconds one design may take in XFOIL at one angle (its per-point timeout: a design past
+        it is killed, flagged, and the rest of the batch runs on in a fresh XFOIL process).
     weights : sequence of float, optional
         Weight of each design point in the mismatch (default equal).
     constraints : Constraints, optional
@@ -537,10 +578,21 @@ class CpMismatch:
     The mismatch is the weighted mean over the design points of each point's mean square Cp
     difference at the stations of both surfaces (for one point: its mean square difference).
 
+    re : float, optional
+        Reynolds number: XFOIL's viscous Cp (``solver="xfoil"`` only); None: inviscid.
+    ncrit : float
+        XFOIL's e^N factor of free transition (viscous only).
+    xfoil_panels : int
+        Nodes XFOIL repanels each design with (PANE; 0: 160). Viscous runs always repanel, so
+        that the designs and the target (`TargetCp.from_airfoil` with the same count) share
+        XFOIL's node rule; inviscid XFOIL runs repanel only when this is set.
+
     Calling it with one design vector returns a float; with a ``(k, n)`` batch, a ``(k,)`` array
-    (one batched panel solve, or one XFOIL process). A design XFOIL cannot solve raises
-    `EvaluationError`; the optimizer's evaluator then evaluates that batch point by point and
-    records the failing design as a failed point.
+    (one batched panel solve, or one XFOIL process). When XFOIL fails on some designs, `solve`
+    raises `DesignFailures` and `evaluate` raises `aerolab.optimize.evaluate.BatchFailures`
+    with the values of the others and, for each failed design, XFOIL's reason (its own words,
+    or the timeout): the optimizer's evaluator records those as failed points with that text,
+    evaluates nothing again, and the run goes on.
     """
 
     target: TargetCp | tuple[TargetCp, ...]
@@ -552,10 +604,15 @@ class CpMismatch:
     xfoil_timeout: float = 30.0
     weights: tuple[float, ...] | None = None
     constraints: Constraints | None = None
+    re: float | None = None
+    ncrit: float = 9.0
+    xfoil_panels: int = 0
 
     def __post_init__(self) -> None:
         if self.solver not in ("panel", "xfoil"):
             raise InputError(f"unknown solver {self.solver!r}; choose 'panel' or 'xfoil'")
+        if self.re is not None and self.solver != "xfoil":
+            raise InputError("a viscous design (re) needs the xfoil solver")
         floor = np.asarray(self.min_thickness, dtype=float)
         if floor.ndim and floor.shape != (self.xs.size + 1,):
             raise InputError(
@@ -620,24 +677,47 @@ class CpMismatch:
         results = xfoil.run_many(  # the whole batch in one XFOIL process
             designs,
             alphas,
+            re=self.re,
             mach=mach,
+            ncrit=self.ncrit,
             cp=True,
-            timeout=self.xfoil_timeout * len(designs) * alphas.size,
+            repanel=self.re is not None or self.xfoil_panels > 0,
+            n_panels=int(self.xfoil_panels) or 160,
+            point_timeout=self.xfoil_timeout,
         )
-        rows = []
-        for x, res in zip(X, results, strict=True):
-            if not np.all(res.converged) or res.cp is None or any(c is None for c in res.cp):
-                raise EvaluationError(f"XFOIL failed on a design point: {res.message}")
-            if any(c.size != x.size for c in res.cp):
-                raise EvaluationError(
-                    f"XFOIL returned {res.cp[0].size} Cp values for {x.size} nodes"
-                )
-            rows.append(np.array(res.cp))
-        cl = np.array([np.asarray(r.cl, dtype=float) for r in results])
-        cm = np.array([np.asarray(r.cm, dtype=float) for r in results])
-        viscous = results[0].re is not None
-        cd = np.array([np.asarray(r.cd, dtype=float) for r in results]) if viscous else None
-        return PointValues(X, Y, np.array(rows), cl, cm, cd)
+        return self._xfoil_values(X, Y, alphas, results)
+
+    def _xfoil_values(
+        self, X: np.ndarray, Y: np.ndarray, alphas: np.ndarray, results: list
+    ) -> PointValues:
+        """`PointValues` of an XFOIL batch on XFOIL's nodes; `DesignFailures` (NaN rows for the
+        failed designs) when some did not converge at every angle."""
+        k, m = len(results), alphas.size
+        n = next((r.x.size for r in results if r.success and r.x is not None), X.shape[1])
+        Xn, Yn = np.full((k, n), np.nan), np.full((k, n), np.nan)
+        cp = np.full((k, m, n), np.nan)
+        cl, cm, cd = (np.full((k, m), np.nan) for _ in range(3))
+        errors: list[str | None] = []
+        for i, (x, y, res) in enumerate(zip(X, Y, results, strict=True)):
+            xn = x if res.x is None else res.x
+            yn = y if res.y is None else res.y
+            if xn.size == n and yn.size == n:
+                Xn[i], Yn[i] = xn, yn
+            cps = res.cp or ()
+            bad = next((j for j in range(m) if not res.converged[j] or cps[j] is None), None)
+            if bad is None and all(c.size == n for c in cps) and xn.size == n:
+                cp[i] = np.array(cps)
+                cl[i], cm[i], cd[i] = res.cl, res.cm, res.cd
+                errors.append(None)
+            elif bad is None:
+                errors.append(f"XFOIL returned {cps[0].size} Cp values for {xn.size} nodes")
+            else:
+                reason = res.reasons[bad] if res.reasons else res.message
+                errors.append(f"XFOIL, alpha {alphas[bad]:g} deg: {reason}")
+        values = PointValues(Xn, Yn, cp, cl, cm, cd if self.re is not None else None)
+        if any(e is not None for e in errors):
+            raise DesignFailures(errors, values)
+        return values
 
     def cp(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Contours and nodal Cp of a batch at the first design point: ``X, Y, Cp`` each
@@ -652,6 +732,9 @@ class CpMismatch:
         lo = np.empty_like(up)
         for i, x in enumerate(values.X):
             for j in range(m):
+                if not (np.all(np.isfinite(x)) and np.all(np.isfinite(values.cp[i, j]))):
+                    up[i, j] = lo[i, j] = np.nan  # a design XFOIL failed on
+                    continue
                 (xu, cu), (xl, cl) = split_surfaces(x, values.cp[i, j])
                 up[i, j] = _interp(self.xs, xu, cu)
                 lo[i, j] = _interp(self.xs, xl, cl)
@@ -766,11 +849,18 @@ class CpMismatch:
         return tuple(self.constraints.report(self.alphas, values.cl[row], values.cm[row], tmax))
 
     def evaluate(self, V: np.ndarray) -> np.ndarray:
-        """Objective values of a batch, ``(k,)``."""
+        """Objective values of a batch, ``(k,)``; `BatchFailures` when XFOIL failed on some
+        designs (the values of the others, and the reasons)."""
         V = np.atleast_2d(np.asarray(V, dtype=float))
-        values = self.solve(V)
+        try:
+            values, errors = self.solve(V), None
+        except DesignFailures as exc:
+            values, errors = exc.values, exc.errors
         mis = np.sum(self.residuals_of(*self.station_cp(values)) ** 2, axis=1)
-        return mis + self.penalties(values)
+        out = mis + self.penalties(values)
+        if errors is not None:
+            raise BatchFailures(out, errors)
+        return out
 
     def __call__(self, v: np.ndarray) -> float | np.ndarray:
         v = np.asarray(v, dtype=float)
@@ -1021,6 +1111,13 @@ class DesignResult(Delegated):
     max_shape_error : float or None
         Largest distance of the designed contour from the target airfoil's
         (`aerolab.airfoil.geometry.shape_error`, chords), when the target is an airfoil's Cp.
+    re : float or None
+        Reynolds number of a viscous XFOIL design (None: inviscid).
+    ncrit : float
+        XFOIL's e^N factor of a viscous design.
+
+    ``to_dict`` also gives ``failed_evaluations`` (how many evaluations failed) and
+    ``failures`` (`failures`: their error texts, XFOIL's own words, with counts).
     """
 
     airfoil: Airfoil
@@ -1045,6 +1142,8 @@ class DesignResult(Delegated):
     points: tuple[DesignPoint, ...] = ()
     constraints: tuple[dict[str, Any], ...] = ()
     max_shape_error: float | None = None
+    re: float | None = None
+    ncrit: float = 9.0
 
     @property
     def targets(self) -> tuple[TargetCp, ...]:
@@ -1081,6 +1180,16 @@ class DesignResult(Delegated):
             for name, p in self.parameters.items()
         ]
 
+    def failures(self) -> list[dict[str, Any]]:
+        """The failed evaluations of the run, grouped by their error text (XFOIL's own words
+        on a design it did not converge, or its timeout): ``[{"error", "count"}]``, the most
+        frequent first."""
+        counts: dict[str, int] = {}
+        for text in self.result.evaluations.errors:
+            counts[text] = counts.get(text, 0) + 1
+        rows = sorted(counts.items(), key=lambda kv: -kv[1])
+        return [{"error": text, "count": n} for text, n in rows]
+
     def evaluations_to(self, rms: float) -> int | None:
         """Evaluations needed to reach an rms Cp difference of ``rms`` (None: not reached)."""
         hit = np.flatnonzero(self.history_rms <= rms)
@@ -1105,6 +1214,10 @@ class DesignResult(Delegated):
                 "params": self.params,
                 "parameters": self.parameter_rows(),
                 "solver": self.solver,
+                "re": self.re,
+                "ncrit": self.ncrit if self.re is not None else None,
+                "failed_evaluations": int(self.result.evaluations.failed),
+                "failures": self.failures(),
                 "alpha_deg": self.target.alpha_deg,
                 "mach": self.target.mach,
                 "target": self.target.name,
@@ -1161,6 +1274,10 @@ def design(
     te_gap: float | None = None,
     weights: Sequence[float] | None = None,
     constraints: Constraints | None = None,
+    re: float | None = None,
+    ncrit: float = 9.0,
+    xfoil_timeout: float = 30.0,
+    xfoil_panels: int = 0,
 ) -> DesignResult:
     """Inverse design: the shape from ``start`` whose Cp best matches ``target``.
 
@@ -1217,6 +1334,16 @@ def design(
     constraints : Constraints, optional
         CL and CM bounds per design point and bounds on the largest thickness (quadratic
         penalty; `DesignResult.constraints` reports them at the designed shape).
+    re : float, optional
+        Reynolds number: design with XFOIL's viscous Cp (``solver="xfoil"``); the targets should
+        come from `TargetCp.from_airfoil` with the same ``re``, ``ncrit`` and ``xfoil_panels``.
+    ncrit : float
+        XFOIL's e^N factor (viscous).
+    xfoil_timeout : float
+        Seconds one design may take in XFOIL at one angle (its per-point timeout; see
+        `CpMismatch`).
+    xfoil_panels : int
+        XFOIL's node count for its own paneling of each design (see `CpMismatch`; 0: 160).
 
     Returns
     -------
@@ -1255,6 +1382,10 @@ def design(
         min_thickness=min_thickness,
         weights=None if weights is None else tuple(weights),
         constraints=constraints,
+        xfoil_timeout=xfoil_timeout,
+        re=re,
+        ncrit=ncrit,
+        xfoil_panels=xfoil_panels,
     )
     opts: dict[str, Any] = {"gtol": 1e-9, "maxfev": 800}
     if solver == "xfoil":
@@ -1274,7 +1405,10 @@ def design(
         journal_repair=journal_repair,
     )
     # the best and the start point in one solve (with XFOIL: one process, not four)
-    solved = fun.solve(np.vstack([res.x, x0]))
+    try:
+        solved = fun.solve(np.vstack([res.x, x0]))
+    except DesignFailures as exc:  # XFOIL failed on the start (its point was flagged in the run)
+        solved = exc.values
     cu, cl = fun.station_cp(solved)
     mis = np.sum(fun.residuals_of(cu, cl) ** 2, axis=1)
     rms, rms0 = (float(v) for v in np.sqrt(mis))
@@ -1313,6 +1447,8 @@ def design(
         points=designed_points,
         constraints=rows,
         max_shape_error=None if shape is None else shape_error(designed, shape),
+        re=None if re is None else float(re),
+        ncrit=float(ncrit),
     )
 
 

@@ -346,11 +346,13 @@ MARKER_REPLY = "ZZPT command not recognized"
 STARTUP_S = 5.0
 #: Seconds for a whole process when no ``point_timeout`` is given (`run_many`'s default).
 DEFAULT_TIMEOUT = 60.0
-#: XFOIL's lines that say why a point did not converge (kept in ``reasons``).
-_WORDS = regex.compile(
-    r"converge|fail|invalid|too large|singular|error|stopp|halt|nan\b|negative|exceed",
-    regex.IGNORECASE,
-)
+#: XFOIL's lines that say why a point did not converge (kept in ``reasons``): those with such
+#: words ("VISCAL:  Convergence failed", "MRCHDU: Convergence failed at ...") or a WARNING,
+#: from the routine's name on.
+_TAGGED = regex.compile(r"\b[A-Z][A-Z0-9]{2,}:\s")
+_WORDS = regex.compile(r"converge|fail|invalid|too large|singular|halted", regex.IGNORECASE)
+#: Most kinds of message a reason names (the rest are counted).
+MAX_KINDS = 4
 
 
 @dataclass
@@ -442,20 +444,33 @@ def _watch(
 
 
 def _xfoil_words(text: str) -> str:
-    """XFOIL's own words in a point's output on why it did not converge: the distinct lines
-    that say so (numbers stripped for the count), the first of each kind with how many more."""
+    """XFOIL's own words in a point's output on why it did not converge.
+
+    The distinct messages (numbers aside), the verdict ``VISCAL`` first, each as its first line
+    with how many more like it, at most `MAX_KINDS` kinds; "NaN in XFOIL's solution" when
+    its output holds a NaN."""
     kinds: dict[str, list[str]] = {}
+    nan = False
     for raw in text.splitlines():
-        line = " ".join(raw.split())
-        if not line or MARKER_REPLY in line or not _WORDS.search(line):
+        line = " ".join("".join(c for c in raw if c.isprintable()).split())
+        if not line or MARKER_REPLY in line:
             continue
-        line = regex.sub(r"^\.?\w*\s+c>\s*", "", line)  # a prompt before the words
-        kind = regex.sub(r"[-+]?\d[\d.]*(?:[Ee][-+]?\d+)?", "#", line)
+        nan = nan or "NaN" in line
+        if not (_WORDS.search(line) or "WARNING" in line):
+            continue
+        tag = _TAGGED.search(line)
+        line = line[tag.start() :] if tag is not None else line  # no prompt before the words
+        kind = regex.sub(r"[-+]?(\d[\d.]*(?:[Ee][-+]?\d+)?|NaN)", "#", line)
         kinds.setdefault(kind, []).append(line)
+    order = sorted(kinds.values(), key=lambda lines: not lines[0].startswith("VISCAL"))
     parts = []
-    for lines in kinds.values():
+    for lines in order[:MAX_KINDS]:
         more = len(lines) - 1
         parts.append(lines[0] + (f" (and {more} more such line{'s' * (more > 1)})" if more else ""))
+    if len(order) > MAX_KINDS:
+        parts.append(f"{len(order) - MAX_KINDS} more kinds of message")
+    if nan:
+        parts.append("NaN in XFOIL's solution")
     return "; ".join(parts)
 
 

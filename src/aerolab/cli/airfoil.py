@@ -9,6 +9,8 @@
     design points (one angle each; one Cp file per angle); writes the designed
     ``designed.dat``, plots, ``report.html`` and ``result.json`` (``rms_dcp``, ``evaluations``,
     ``wall_time``, ``points``, ``max_shape_error``); ``--json`` prints the same keys.
+    ``--re RE`` (``--ncrit``, ``--mach``) designs with XFOIL's viscous Cp, ``--timeout`` its
+    per-point limit; failed XFOIL points are listed with XFOIL's words under ``failures``.
 ``study [--workers N] [--solver-seconds T] [--out DIR]``
     The source paper's study: NACA 0012 to the Cp of the exact NACA 2412 at 4 degrees, PARQNM
     (on the machine's cores) against QNMDIF, with a table of measured wall times and of the
@@ -121,8 +123,30 @@ def register(subparsers) -> None:
     d.add_argument(
         "--params", default="cst:8", help="cst:N (N per surface, default cst:8) or hh:N bumps"
     )
-    d.add_argument("--solver", choices=("panel", "xfoil"), default="panel")
-    d.add_argument("--panels", type=int, default=160, help="panels of the designs (default 160)")
+    d.add_argument(
+        "--solver",
+        choices=("panel", "xfoil"),
+        default=None,
+        help="panel (default) or xfoil (default when --re is given)",
+    )
+    d.add_argument(
+        "--panels",
+        type=int,
+        default=160,
+        help="panels of the designs (default 160; with --re also XFOIL's own paneling of the "
+        "designs and of an airfoil target)",
+    )
+    d.add_argument(
+        "--re", type=float, default=None, help="Reynolds number: design with XFOIL's viscous Cp"
+    )
+    d.add_argument("--ncrit", type=float, default=9.0, help="XFOIL e^N factor (default 9)")
+    d.add_argument(
+        "--timeout",
+        type=float,
+        default=30.0,
+        help="seconds one design may take in XFOIL at one angle (default 30); a design past it "
+        "is flagged failed and the rest of its batch runs on",
+    )
     where = d.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, help="worker processes")
     where.add_argument(
@@ -215,8 +239,11 @@ def design_main(args: argparse.Namespace) -> int:
         target_airfoil=args.target_airfoil,
         mach=args.mach,
         panels=args.panels,
-        solver=args.solver,
+        solver=args.solver or ("xfoil" if args.re is not None else "panel"),
         maxfev=args.maxfev,
+        re=args.re,
+        ncrit=args.ncrit,
+        timeout=args.timeout,
         quiet=args.json,
         params=args.params,
         method=args.method,

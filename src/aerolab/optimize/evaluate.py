@@ -4,7 +4,9 @@ Three ways to evaluate, one interface: in-process one point at a time, one vecto
 takes a ``(k, n)`` array, or through any `concurrent.futures.Executor`. The evaluator also
 
 - records failures (an exception, a NaN or inf value, a timeout) with their error text; a failed
-  point counts as +inf and the run goes on;
+  point counts as +inf and the run goes on; a vectorized objective that fails on some points of a
+  batch only may raise `BatchFailures` with the values of the others and a text per failed point
+  (no point is evaluated again);
 - replaces a process pool broken by a dead worker and resubmits the evaluations that were lost;
 - appends every evaluated point to a journal and replays a journal of an earlier run instead of
   evaluating again;
@@ -43,12 +45,46 @@ from aerolab.optimize.executors import ExecutorLike
 from aerolab.optimize.journal import Journal, point_key
 from aerolab.optimize.result import EvaluationStats
 
+#: Most error texts of failed points kept in `EvaluationStats.errors` (the count goes on).
+MAX_ERRORS = 1000
 #: Longest per-evaluation time limit, in seconds (a week; the interval timer takes no more).
 MAX_TIMEOUT = 7 * 24 * 3600.0
 
 
 class EvaluationTimeout(Exception):
     """An evaluation ran past its time limit."""
+
+
+class BatchFailures(Exception):
+    """Raised by a vectorized objective that failed on some points of a batch only.
+
+    Parameters
+    ----------
+    values : array_like (k,) or (k, m)
+        The values of the batch (those of failed points are ignored).
+    errors : sequence of str or None (k,)
+        Why each point failed; None where it succeeded.
+
+    The evaluator records the points with a text as failed with that text, the others with their
+    values, and evaluates none of them again. Its message is the first failure's text.
+    """
+
+    def __init__(self, values: Any, errors: Sequence[str | None]) -> None:
+        self.values = np.asarray(values, dtype=float)
+        self.errors = [None if e is None else str(e) for e in errors]
+        if self.values.ndim == 0 or self.values.shape[0] != len(self.errors):
+            raise ValueError(
+                f"BatchFailures: {len(self.errors)} errors for values of shape {self.values.shape}"
+            )
+        super().__init__(next((e for e in self.errors if e is not None), "no point failed"))
+
+
+@dataclass(frozen=True)
+class _Partial:
+    """What a vectorized call that raised `BatchFailures` returns across the process boundary."""
+
+    values: np.ndarray
+    errors: tuple[str | None, ...]
 
 
 @contextmanager
@@ -98,6 +134,8 @@ def call_batch(fun: Callable, X: np.ndarray, args: tuple, timeout: float | None)
     try:
         with _time_limit(timeout):
             return True, fun(X, *args)
+    except BatchFailures as exc:
+        return True, _Partial(exc.values, tuple(exc.errors))
     except Exception as exc:  # noqa: BLE001
         return False, _describe(exc)
 
@@ -237,6 +275,7 @@ class Evaluator:
         self._counts = dict(requested=0, computed=0, replayed=0, cached=0, failed=0, resubmitted=0)
         self._batch_times: list[float] = []
         self._batch_computed: list[int] = []
+        self._errors: list[str] = []
         self.last_errors: list[str | None] = []
 
     # -- public -----------------------------------------------------------------------------
@@ -246,6 +285,7 @@ class Evaluator:
             **self._counts,
             batch_wall_times=tuple(self._batch_times),
             batch_computed=tuple(self._batch_computed),
+            errors=tuple(self._errors),
         )
 
     @property
@@ -275,6 +315,7 @@ class Evaluator:
                 self._known[key] = (value if error is None else None, error)
                 self._counts["replayed"] += 1
                 self._counts["failed"] += error is not None
+                self._keep_error(error)
             else:
                 todo[key] = row
         self._counts["requested"] += len(keys)
@@ -326,8 +367,13 @@ class Evaluator:
         self._known[key] = (value if error is None else None, error)
         self._counts["computed"] += 1
         self._counts["failed"] += error is not None
+        self._keep_error(error)
         if self._journal is not None:
             self._journal.append(x, value, error)
+
+    def _keep_error(self, error: str | None) -> None:
+        if error is not None and len(self._errors) < MAX_ERRORS:
+            self._errors.append(error)
 
     def _assemble(self, values: list[Any]) -> np.ndarray:
         shape = self._value_shape or ()
@@ -413,6 +459,14 @@ class Evaluator:
             r = task.rows[0]
             self._record(X[r], keys[r], payload if ok else None, None if ok else payload)
             return []
+        if ok and isinstance(payload, _Partial):
+            if len(payload.errors) == len(task.rows):
+                for i, r in enumerate(task.rows):
+                    error = payload.errors[i]
+                    self._record(X[r], keys[r], None if error else payload.values[i], error)
+                return []
+            ok = False
+            payload = f"BatchFailures for {len(payload.errors)} of {len(task.rows)} points"
         if ok:
             values = np.asarray(payload, dtype=float)
             if values.ndim == 0 or values.shape[0] != len(task.rows):

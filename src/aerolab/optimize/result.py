@@ -47,7 +47,8 @@ class EvaluationStats:
     ``replayed`` came from the journal of an earlier run and ``cached`` repeated a point already
     known in this run. ``failed`` counts computed or replayed points whose evaluation failed.
     ``batch_wall_times`` holds the seconds spent on each batch and ``batch_computed`` how many
-    of its points were computed.
+    of its points were computed. ``errors`` holds the error text of each failed point, in the
+    order they failed (the first `aerolab.optimize.evaluate.MAX_ERRORS`).
     """
 
     requested: int = 0
@@ -58,6 +59,7 @@ class EvaluationStats:
     resubmitted: int = 0
     batch_wall_times: tuple[float, ...] = ()
     batch_computed: tuple[int, ...] = ()
+    errors: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -253,6 +253,12 @@ def design_text(run: DesignResult) -> str:
             )
     if run.max_shape_error is not None:
         lines.append(f"shape error against the target airfoil: {run.max_shape_error:.2e} chord")
+    if run.result.evaluations.failed:
+        top = run.failures()[0]
+        lines.append(
+            f"{run.result.evaluations.failed} evaluations failed (flagged, the run went on); "
+            f"most often ({top['count']}x): {top['error']}"
+        )
     for c in run.constraints:
         at = "" if c["alpha_deg"] is None else f" at alpha {c['alpha_deg']:g}"
         lines.append(

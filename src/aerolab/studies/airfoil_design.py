@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from aerolab.airfoil import Airfoil, naca
+from aerolab.airfoil import Airfoil, naca, xfoil
 from aerolab.airfoil.geometry import shape_error
 from aerolab.airfoil.inverse import Constraints, DesignResult, TargetCp, design, rms_against
 from aerolab.airfoil.naca import parse
@@ -132,9 +132,20 @@ def write_design(run: DesignResult, out: str | Path, summary: dict[str, Any]) ->
         headers,
         rows,
         notes=f"Designed coordinates: designed.dat. {run.params} parameterization, "
-        f"{run.solver} solver, alpha {alphas} deg, Mach {run.target.mach:g}.{shape}",
+        f"{run.solver} solver, alpha {alphas} deg, Mach {run.target.mach:g}"
+        + ("" if run.re is None else f", Re {run.re:g}, Ncrit {run.ncrit:g} (viscous)")
+        + f".{shape}{_failed_note(run)}",
         sections=[*sections, *figures, parameters_table(runs)],  # the tables before the figures
     )
+
+
+def _failed_note(run: DesignResult) -> str:
+    """A sentence on the failed evaluations of a run ("" when none failed)."""
+    failed = int(run.result.evaluations.failed)
+    if not failed:
+        return ""
+    top = run.failures()[0]
+    return f" {failed} evaluations failed (most often, {top['count']} times: {top['error']})."
 
 
 def _is_file(name: str | Path | None) -> bool:
@@ -158,9 +169,13 @@ def _targets(
     alphas: list[float],
     mach: float,
     panels: int,
+    viscous: dict[str, Any] | None = None,
 ) -> list[TargetCp]:
     """One target per design point: the Cp of the target airfoil at every angle, or one Cp file
-    per angle (each file's angle from ``alphas`` or from its header, checked to agree)."""
+    per angle (each file's angle from ``alphas`` or from its header, checked to agree).
+
+    With ``viscous`` (``re``, ``ncrit``, ``timeout``) an airfoil's Cp is its XFOIL viscous Cp on
+    XFOIL's own paneling with ``panels`` nodes, the node rule of the designs."""
     specs = [target] if target is None or isinstance(target, str | Path) else list(target)
     if target_airfoil or (len(specs) == 1 and not _is_file(specs[0])):
         if not alphas:
@@ -176,7 +191,15 @@ def _targets(
                     "NACA designation"
                 ) from None
             shape = load_airfoil(str(specs[0]), panels)
-        goals = [TargetCp.from_airfoil(shape, a, mach) for a in alphas]
+        if viscous is None:
+            goals = [TargetCp.from_airfoil(shape, a, mach) for a in alphas]
+        else:
+            goals = [
+                TargetCp.from_airfoil(
+                    shape, a, mach, solver="xfoil", xfoil_panels=panels, **viscous
+                )
+                for a in alphas
+            ]
     else:
         for spec in specs:
             if not _is_file(spec):
@@ -317,6 +340,26 @@ def check_options(
             raise InputError("--weights: at least one design point needs a positive weight")
 
 
+#: Longest XFOIL per-point timeout (``--timeout``), in seconds: an hour; a viscous point takes
+#: some 30-100 ms.
+MAX_TIMEOUT = 3600.0
+
+
+def check_viscous(solver: str, re: float | None, ncrit: float, timeout: float) -> None:
+    """The checks of ``--re``, ``--ncrit`` and ``--timeout`` (`InputError` naming the option)."""
+    if re is not None:
+        if solver != "xfoil":
+            raise InputError("--re needs --solver xfoil (the panel method is inviscid)")
+        low, high = xfoil.RE_RANGE
+        check_range("--re", re, low, high, why="XFOIL's boundary-layer model")
+    check_range(
+        "--ncrit", ncrit, 0.0, xfoil.NCRIT_MAX, low_open=True, why="the e^N transition factor"
+    )
+    check_range(
+        "--timeout", timeout, 0.0, MAX_TIMEOUT, low_open=True, why="seconds per XFOIL point"
+    )
+
+
 def run_design(
     start: str,
     target: str | list[str] | None,
@@ -329,6 +372,9 @@ def run_design(
     solver: str = "panel",
     maxfev: int = 800,
     quiet: bool = False,
+    re: float | None = None,
+    ncrit: float = 9.0,
+    timeout: float = 30.0,
     **options: Any,
 ) -> tuple[DesignResult, dict[str, Any], Path]:
     """One inverse design (``aerolab airfoil design``) and its run directory ``out``.
@@ -341,7 +387,10 @@ def run_design(
     ``journal``, ``journal_repair``, ``min_thickness``, ``closed_te``, ``te_gap``,
     ``precondition``, ``rms_goal``, ``weights``), except the bounds ``cl_min``, ``cl_max``,
     ``cm_min``, ``cm_max``, ``min_max_thickness`` and ``max_max_thickness``, which become its
-    `Constraints`. Returns the result, the summary (the ``--json`` keys) and the report path.
+    `Constraints`. With ``re`` (and ``ncrit``) the design uses XFOIL's viscous Cp, and a target
+    airfoil's Cp is its XFOIL viscous Cp on the same paneling (XFOIL's PANE with ``panels``
+    nodes); ``timeout`` is XFOIL's per-point limit in seconds. Returns the result, the summary
+    (the ``--json`` keys) and the report path.
     """
     bounds = {
         k: options.pop(k, None)
@@ -355,6 +404,7 @@ def run_design(
         )
     }
     check_options(out, alpha_deg, mach, panels, solver, maxfev, **options)
+    check_viscous(solver, re, ncrit, timeout)
     alphas = [] if alpha_deg is None else [float(a) for a in np.atleast_1d(alpha_deg)]
     executor = options.get("executor")
     if isinstance(executor, int) and executor < 1:
@@ -364,7 +414,10 @@ def run_design(
             f"--executor must be a Dask address tcp://HOST:PORT or tls://HOST:PORT, got {executor}"
         )
     first = load_airfoil(start, panels)
-    goals = _targets(target, target_airfoil, alphas, mach, panels)
+    if solver == "xfoil":
+        require_xfoil()
+    viscous = None if re is None else {"re": re, "ncrit": ncrit, "timeout": timeout}
+    goals = _targets(target, target_airfoil, alphas, mach, panels, viscous)
     goal = goals[0]
     n_points = len(goals)
     if options.get("weights") is not None and len(options["weights"]) != n_points:
@@ -395,6 +448,10 @@ def run_design(
         n_panels=panels,
         quiet=quiet,
         constraints=constraints,
+        re=re,
+        ncrit=ncrit,
+        xfoil_timeout=timeout,
+        xfoil_panels=panels if re is not None else 0,
         **options,
     )
     summary = {
@@ -406,6 +463,10 @@ def run_design(
         "method": run.method,
         "params": run.params,
         "solver": run.solver,
+        "re": re,
+        "ncrit": ncrit if re is not None else None,
+        "failed_evaluations": int(run.result.evaluations.failed),
+        "failures": run.failures(),
         "alpha_deg": alphas[0] if n_points == 1 else alphas,
         "mach": mach,
         "start": first.name,
