@@ -271,6 +271,13 @@ CASES: list[Case] = [
     case("design-weights-zero", *DESIGN_QUICK, "--weights", "0", "--out", "out"),
     case("design-thickness-bound-1e308", *DESIGN_QUICK, "--max-max-thickness", "1e308",
          "--out", "out"),
+    case("design-re-nan", *DESIGN_QUICK, "--re", "nan", "--out", "out", in_stderr=("--re",)),
+    case("design-re-with-panel-solver", *DESIGN_QUICK, "--re", "1e6", "--solver", "panel",
+         "--out", "out", in_stderr=("--re",)),
+    case("design-timeout-inf", *DESIGN_QUICK, "--re", "1e6", "--timeout", "inf", "--out", "out",
+         in_stderr=("--timeout",)),
+    case("design-ncrit-huge", *DESIGN_QUICK, "--re", "1e6", "--ncrit", "1e9", "--out", "out",
+         in_stderr=("--ncrit",)),
     case("study-workers-huge", "airfoil", "study", "--workers", "100000", "--out", "out"),
     # --- rotor --------------------------------------------------------------------------------
     case("rotor-elements-huge", *ROTOR, "--elements", "100000", "--json", timeout=30,
