@@ -435,7 +435,10 @@ def _watch(
             except ProcessLookupError:
                 pass
             break
-        time.sleep(0.02)
+        try:  # returns as soon as XFOIL ends; otherwise look at the clocks again
+            proc.wait(timeout=0.02)
+        except subprocess.TimeoutExpired:
+            pass
     proc.wait()
     for t in threads:
         t.join(timeout=5.0)
