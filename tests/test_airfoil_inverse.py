@@ -38,7 +38,8 @@ def cst_2412():
 
 @pytest.fixture(scope="module")
 def target(cst_2412):
-    return TargetCp.from_airfoil(cst_2412[2], 4.0)
+    # on the CST's own nodes (n_panels=None), those of the cst:8 designs: the answer is exact
+    return TargetCp.from_airfoil(cst_2412[2], 4.0, n_panels=None)
 
 
 @pytest.fixture(scope="module")
@@ -257,7 +258,7 @@ def test_a_cp_target_must_be_a_pressure_distribution(tmp_path, target):
     with pytest.raises(InputError, match="is a directory"):
         TargetCp.from_file(tmp_path, 4.0)
     # a Cp at zero lift of a symmetric section (surfaces alike) is a pressure distribution
-    zero = TargetCp.from_airfoil(naca("0012"), 0.0).to_file(tmp_path / "zero.cp")
+    zero = TargetCp.from_airfoil(naca("0012"), 0.0, n_panels=None).to_file(tmp_path / "zero.cp")
     assert TargetCp.from_file(zero, 0.0).x_upper.size == 81
 
 
@@ -318,7 +319,7 @@ def test_hicks_henne_bumps_at_a_mach_number():
     start = naca("0012")
     hh = HicksHenne(start.repanel(160), 4, 4)
     bump = np.array([0.0, 0.004, 0.0, 0.0, 0.0, 0.0, -0.003, 0.0])
-    target = TargetCp.from_airfoil(hh.airfoil(bump, "bumped"), 2.0, mach=0.3)
+    target = TargetCp.from_airfoil(hh.airfoil(bump, "bumped"), 2.0, mach=0.3, n_panels=None)
     run = design(target, start, (hh, np.zeros(8)), rms_goal=1e-4, options={"maxfev": 400})
     assert run.target.mach == 0.3 and run.params == "HicksHenne"
     assert run.rms_dcp_start > 0.01 and run.rms_dcp <= 1e-4

@@ -209,13 +209,22 @@ class TargetCp:
         ncrit: float = 9.0,
         xfoil_panels: int = 0,
         timeout: float = 30.0,
+        n_panels: int | None = 160,
     ) -> TargetCp:
         """The Cp of ``airfoil`` at ``alpha_deg`` from the panel solver or XFOIL.
 
         With ``solver="xfoil"``: inviscid on the airfoil's own nodes, or viscous with ``re`` (and
         ``ncrit``), XFOIL repaneling it (PANE) with ``xfoil_panels`` nodes (0: 160), the node rule
         `CpMismatch` gives the designs; ``timeout`` is XFOIL's per-point limit in seconds.
+
+        With the panel solver the Cp is computed on ``airfoil.repanel(n_panels)``, the paneling
+        rule of the designs of `design` (``params="auto"`` and ``"nm:N"``): the same shape on two
+        node sets differs by rms 3e-3 to 5e-3 in Cp at the stations (panel discretization error
+        at the leading edge), on one rule by 4e-5 to 3e-4. ``n_panels=None`` keeps the
+        airfoil's own nodes (a CST shape against CST designs, which have the CST's nodes).
         """
+        if solver == "panel" and n_panels is not None:
+            airfoil = airfoil.repanel(n_panels)
         if solver == "xfoil":
             res = xfoil.run(
                 airfoil,
@@ -1257,7 +1266,7 @@ class _StopAt:
 def design(
     target: TargetCp | Sequence[TargetCp],
     start: Airfoil,
-    params: str | tuple[Parameterization, np.ndarray] = "cst:8",
+    params: str | tuple[Parameterization, np.ndarray] = "auto",
     method: str = "parqnm",
     executor: ExecutorLike = None,
     solver: str = "panel",
@@ -1287,8 +1296,12 @@ def design(
         The target Cp, or one per design point (see `CpMismatch`).
     start : Airfoil
     params : str or (parameterization, x0)
-        "cst:N" (N CST coefficients per surface fitted to ``start``), "hh:N" (N Hicks-Henne bumps
-        per surface on ``start``), or a parameterization object with its start vector.
+        "auto" (default): a CST-8 stage, then stages of smooth normal modes on its result
+        solved by Levenberg-Marquardt (`aerolab.airfoil.refine.design_auto`; any realizable
+        target to rms 2e-3 within 3000 evaluations); "cst:N" (N CST coefficients per surface
+        fitted to ``start``), "hh:N" (N Hicks-Henne bumps per surface on ``start``), "nm:N"
+        (N normal modes on ``start``, `NormalModes`), or a parameterization object with its
+        start vector.
     method : str
         Any `aerolab.optimize.minimize` method: "parqnm" (default), "qnmdif".
     executor : None, int, str or Executor
@@ -1349,6 +1362,26 @@ def design(
     -------
     DesignResult
     """
+    if isinstance(params, str) and params.strip().lower() == "auto":
+        from aerolab.airfoil.refine import design_auto
+
+        return design_auto(
+            target,
+            start,
+            method=method,
+            executor=executor,
+            solver=solver,
+            journal=journal,
+            options=options,
+            n_panels=n_panels,
+            min_thickness=min_thickness,
+            closed_te=closed_te,
+            precondition=precondition,
+            rms_goal=rms_goal,
+            xs=xs,
+            quiet=quiet,
+            journal_repair=journal_repair,
+        )
     t0 = time.perf_counter()
     points = tuple(target) if isinstance(target, list | tuple) else (target,)
     if not points:

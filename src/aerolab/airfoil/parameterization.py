@@ -317,15 +317,26 @@ class HicksHenne:
 
 def parse_spec(
     spec: str, start: Airfoil, n_panels: int = 160
-) -> tuple[CST | HicksHenne, np.ndarray]:
-    """A parameterization and its start vector from a spec such as "cst:8" or "hh:6".
+) -> tuple[CST | HicksHenne | NormalModes, np.ndarray]:
+    """A parameterization and its start vector from a spec such as "cst:8", "hh:6", "nm:24".
 
     "cst:N" fits N coefficients per surface to ``start``; "hh:N" puts N Hicks-Henne bumps per
-    surface on ``start`` (start vector zero). The named start values are
-    ``param.parameters(x0)``.
+    surface on ``start`` (start vector zero); "nm:N" moves ``start`` along its normals by N
+    smooth modes (`NormalModes`, start vector zero; N from 2 to 200). The named start values
+    are ``param.parameters(x0)``. ("auto" is no parameterization but a staged method of
+    `aerolab.airfoil.inverse.design`.)
     """
     kind, _, num = str(spec).partition(":")
     kind = kind.strip().lower()
+    if kind == "nm":
+        try:
+            modes = int(num) if num else 24
+        except ValueError:
+            raise InputError(f"--params {spec!r}: the count after ':' must be an integer") from None
+        if not 2 <= modes <= 200:
+            raise InputError(f"--params {spec!r}: nm:N needs N from 2 to 200")
+        p = NormalModes(start, modes, n_panels)
+        return p, np.zeros(p.n_vars)
     try:
         count = int(num) if num else (8 if kind == "cst" else 6)
     except ValueError:
@@ -339,4 +350,177 @@ def parse_spec(
     if kind in ("hh", "hicks-henne", "hickshenne"):
         p = HicksHenne(start.repanel(n_panels), count, count)
         return p, np.zeros(p.n_vars)
-    raise InputError(f"unknown parameterization {spec!r}; use cst:N or hh:N")
+    raise InputError(f"unknown parameterization {spec!r}; use auto, cst:N, hh:N or nm:N")
+
+
+def bspline_basis(u: np.ndarray, n_basis: int) -> np.ndarray:
+    """Clamped uniform cubic B-spline basis on ``[0, 1]``: shape ``(len(u), n_basis)``.
+
+    ``n_basis`` at least 4; the knots are uniform, each end repeated four times, so the first
+    function is 1 and all others 0 at ``u = 0`` (and the last at ``u = 1``).
+    """
+    k = 3
+    inner = np.linspace(0.0, 1.0, n_basis - k + 1)
+    t = np.concatenate([np.zeros(k), inner, np.ones(k)])
+    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    # de Boor-Cox recursion, degree 0 to 3, the last interval closed on the right
+    B = np.zeros((u.size, t.size - 1))
+    for i in range(t.size - 1):
+        if t[i] < t[i + 1]:
+            last = t[i + 1] == 1.0
+            B[:, i] = (u >= t[i]) & ((u < t[i + 1]) | (last & (u == 1.0)))
+    for d in range(1, k + 1):
+        nxt = np.zeros((u.size, t.size - 1 - d))
+        for i in range(t.size - 1 - d):
+            left = t[i + d] - t[i]
+            right = t[i + d + 1] - t[i + 1]
+            if left > 0:
+                nxt[:, i] += (u - t[i]) / left * B[:, i]
+            if right > 0:
+                nxt[:, i] += (t[i + d + 1] - u) / right * B[:, i + 1]
+        B = nxt
+    return B
+
+
+@dataclass(frozen=True, eq=False)
+class NormalModes:
+    """A base contour moved along its normals by smooth modes, paneled by one rule.
+
+    The base is sampled finely (`aerolab.airfoil.refine.FINE_POINTS` points of
+    ``base.repanel``, clustered at the leading edge by its curvature). Point ``j`` of that
+    polyline moves along the base's outward unit normal by ``sum_i v_i b_i(u_j)``, with ``b_i``
+    cubic B-splines uniform in the fine point index ``u_j = j / (M - 1)``, so that their knots
+    follow the curvature-weighted spacing (close at the leading edge). The two functions that
+    are nonzero at the ends are left out: the trailing-edge points stay put and the
+    trailing-edge gap is kept. The design's nodes are then placed on the moved polyline by
+    `aerolab.airfoil.refine.panel_nodes`, the rule of the target's nodes
+    (`TargetCp.from_airfoil`), so that the Cp depends on the shape, not on where its nodes
+    were: no shape error can make up for a node placement.
+
+    Parameters
+    ----------
+    base : Airfoil
+        The contour at ``v = 0``.
+    n_modes : int
+        Design variables, at least 2 (the B-spline basis has ``n_modes + 2`` functions).
+    n_panels : int
+        Panels of the designs.
+    resample : bool
+        Sample the base's spline afresh (default); False takes the base's own points as the
+        fine polyline (a polyline of `polylines`, when a design is refined further).
+    """
+
+    base: Airfoil
+    n_modes: int = 24
+    n_panels: int = 160
+    resample: bool = True
+    _basis: tuple = field(default=(), repr=False)
+
+    def __post_init__(self) -> None:
+        from aerolab.airfoil.refine import FINE_POINTS
+
+        if not 2 <= self.n_modes <= 200:
+            raise InputError(f"normal modes need 2 to 200 modes, got {self.n_modes}")
+        fine = self.base.repanel(FINE_POINTS) if self.resample else self.base
+        # unit tangent of the fine polyline by central differences (one-sided at the ends)
+        tx, ty = np.gradient(fine.x), np.gradient(fine.y)
+        norm = np.hypot(tx, ty)
+        normal = np.column_stack([ty / norm, -tx / norm])  # outward on a Selig contour
+        u = np.linspace(0.0, 1.0, fine.n_points)
+        B = bspline_basis(u, self.n_modes + 2)[:, 1:-1]
+        object.__setattr__(self, "_basis", (fine, normal, B))
+
+    @property
+    def n_vars(self) -> int:
+        """Length of the design vector."""
+        return self.n_modes
+
+    @property
+    def name(self) -> str:
+        return self.base.name
+
+    SCALE = 1e-3
+    """Typical magnitude of a mode amplitude in refinement (chord units)."""
+
+    def parameters(self, values: ArrayLike | None = None) -> Parameters:
+        """The mode amplitudes as free, unbounded parameters ``nm_0 ... nm_{n-1}``.
+
+        Parameters
+        ----------
+        values : array_like (n_vars,), optional
+            A design vector (modes from the trailing edge over the upper surface to the
+            leading edge and back); default zeros (the base).
+
+        Returns
+        -------
+        Parameters
+            Units ``chord`` (a mode's largest normal displacement is about 2/3 of its
+            amplitude), scale `SCALE`.
+        """
+        v = np.zeros(self.n_vars) if values is None else np.asarray(values, dtype=float).ravel()
+        if v.shape != (self.n_vars,):
+            raise InputError(f"normal-mode parameters need {self.n_vars} values, got {v.size}")
+        return Parameters(
+            Parameter(f"nm_{i}", float(a), scale=self.SCALE, units="chord")
+            for i, a in enumerate(v)
+        )
+
+    def displacement(self, V: np.ndarray) -> np.ndarray:
+        """Normal displacement of the fine points, ``(k, M)``, for design vectors ``V``."""
+        V = np.atleast_2d(np.asarray(V, dtype=float))
+        if V.shape[1] != self.n_vars:
+            raise InputError(
+                f"normal-mode design vector needs {self.n_vars} values, got {V.shape[1]}"
+            )
+        return V @ self._basis[2].T
+
+    def polylines(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The moved fine polylines, ``(k, M)`` each."""
+        fine, normal, _ = self._basis
+        D = self.displacement(V)
+        return fine.x + D * normal[:, 0], fine.y + D * normal[:, 1]
+
+    def coordinates(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Contours for a batch of design vectors: ``X, Y`` of shape ``(k, n_panels + 1)``."""
+        from aerolab.airfoil.refine import panel_nodes
+
+        return panel_nodes(*self.polylines(V), self.n_panels)
+
+    def airfoil(self, v: np.ndarray, name: str | None = None) -> Airfoil:
+        """The airfoil of one design vector."""
+        X, Y = self.coordinates(v)
+        return Airfoil(X[0], Y[0], name or self.base.name)
+
+    def fit(self, airfoil: Airfoil) -> np.ndarray:
+        """Least-squares amplitudes whose moved polyline comes closest to ``airfoil``, along
+        the normals (the signed distance of each fine point from ``airfoil``'s contour)."""
+        fine, normal, B = self._basis
+        d = normal_offsets(fine, normal, airfoil)
+        coef, *_ = np.linalg.lstsq(B, d, rcond=None)
+        return coef
+
+
+def normal_offsets(points: Airfoil, normal: np.ndarray, airfoil: Airfoil) -> np.ndarray:
+    """Signed distance from each point of ``points`` to ``airfoil``'s contour (positive along
+    ``normal``), against a 4000-point sampling of the contour spline."""
+    ref = airfoil.repanel(4000, spacing="uniform")
+    P = np.column_stack([points.x, points.y])
+    A = np.column_stack([ref.x, ref.y])
+    seg = A[1:] - A[:-1]
+    i = np.empty(P.shape[0], dtype=np.intp)
+    for a in range(0, P.shape[0], 200):  # nearest samples, a block of points at a time
+        blk = P[a : a + 200]
+        i[a : a + 200] = np.argmin(np.sum((blk[:, None, :] - A[None, :, :]) ** 2, axis=2), axis=1)
+    best = np.full(P.shape[0], np.inf)
+    out = np.zeros(P.shape[0])
+    for j in (i - 1, i):
+        j = np.clip(j, 0, seg.shape[0] - 1)
+        d = seg[j]
+        t = np.clip(np.sum((P - A[j]) * d, axis=1) / np.sum(d * d, axis=1), 0.0, 1.0)
+        q = A[j] + t[:, None] * d
+        dist = np.hypot(*(q - P).T)
+        sign = np.sign(np.sum((q - P) * normal, axis=1))
+        upd = dist < best
+        best[upd] = dist[upd]
+        out[upd] = (sign * dist)[upd]
+    return out

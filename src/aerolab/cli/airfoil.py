@@ -121,7 +121,10 @@ def register(subparsers) -> None:
     d.add_argument("--mach", type=float, default=0.0, help="Mach number (Karman-Tsien)")
     d.add_argument("--method", choices=("parqnm", "qnmdif"), default="parqnm")
     d.add_argument(
-        "--params", default="cst:8", help="cst:N (N per surface, default cst:8) or hh:N bumps"
+        "--params",
+        default="auto",
+        help="auto (default: a CST-8 stage, then normal-mode refinement; any realizable target "
+        "to rms 2e-3), cst:N (N per surface), hh:N bumps or nm:N normal modes",
     )
     d.add_argument(
         "--solver",
@@ -159,7 +162,12 @@ def register(subparsers) -> None:
         help="keep the valid records of a journal with a bad line, and bind an old journal "
         "to this design",
     )
-    d.add_argument("--maxfev", type=int, default=800, help="evaluation budget (default 800)")
+    d.add_argument(
+        "--maxfev",
+        type=int,
+        default=None,
+        help="evaluation budget (default 3000 with --params auto, 800 otherwise)",
+    )
     d.add_argument("--rms-goal", type=float, default=None, help="stop at this rms Cp difference")
     d.add_argument("--closed-te", action="store_true", help="close the trailing edge (--te-gap 0)")
     d.add_argument(

@@ -181,7 +181,7 @@ def _targets(
         if not alphas:
             _need_alpha(None)
         if target_airfoil:  # read the file once, at every angle
-            shape = Airfoil.from_file(target_airfoil).repanel(panels)
+            shape = Airfoil.from_file(target_airfoil)
         else:
             try:
                 parse(str(specs[0]))
@@ -192,7 +192,7 @@ def _targets(
                 ) from None
             shape = load_airfoil(str(specs[0]), panels)
         if viscous is None:
-            goals = [TargetCp.from_airfoil(shape, a, mach) for a in alphas]
+            goals = [TargetCp.from_airfoil(shape, a, mach, n_panels=panels) for a in alphas]
         else:
             goals = [
                 TargetCp.from_airfoil(
@@ -294,7 +294,7 @@ def check_options(
     mach: float,
     panels: int,
     solver: str,
-    maxfev: int,
+    maxfev: int | None,
     **options: Any,
 ) -> None:
     """The checks of `run_design`'s options, before anything is computed (`InputError` naming
@@ -312,7 +312,8 @@ def check_options(
     if solver not in ("panel", "xfoil"):
         raise InputError(f"--solver must be 'panel' or 'xfoil', got {solver!r}")
     check_panels(panels, solver)
-    check_maxfev(maxfev)
+    if maxfev is not None:
+        check_maxfev(maxfev)
     if options.get("rms_goal") is not None:
         check_range("--rms-goal", options["rms_goal"], 0.0, 10.0, why="an rms Cp difference")
     if "min_thickness" in options:
@@ -370,7 +371,7 @@ def run_design(
     mach: float = 0.0,
     panels: int = 160,
     solver: str = "panel",
-    maxfev: int = 800,
+    maxfev: int | None = None,
     quiet: bool = False,
     re: float | None = None,
     ncrit: float = 9.0,
@@ -444,7 +445,7 @@ def run_design(
         goals,
         first,
         solver=solver,
-        options={"maxfev": maxfev},
+        options=None if maxfev is None else {"maxfev": maxfev},
         n_panels=panels,
         quiet=quiet,
         constraints=constraints,

@@ -1,0 +1,466 @@
+"""One paneling rule for targets and designs, and the staged ("auto") inverse design.
+
+The panel solver's Cp depends on where the nodes lie, not only on the shape: the same section on
+two node sets (cosine in x, and the curvature-weighted rule of `Airfoil.repanel`) differs by rms
+3e-3 to 5e-3 at the 60 stations of inverse design, most of it near the leading edge. So a design
+whose nodes follow another rule than its target's cannot reach a smaller mismatch, and an
+optimizer that moves nodes freely tunes the shape to make up for the node placement (a wrong
+shape with a good Cp). `panel_nodes` is a rule that depends on the shape only, batched: nodes at
+cosine steps of a curvature-stretched arc length on each surface, from the leading edge (the
+point farthest from the trailing-edge midpoint) to the trailing edge, interpolated on a fine
+polyline of the contour. `TargetCp.from_airfoil` panels its airfoil with it, and so does every
+design of `NormalModes`; the same shape from different sources then gives the same Cp to about
+1e-4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from aerolab.airfoil.geometry import Airfoil
+from aerolab.airfoil.inverse import CpMismatch, DesignResult, TargetCp, design, stations
+from aerolab.airfoil.parameterization import NormalModes
+from aerolab.errors import EvaluationError, InputError
+from aerolab.optimize import executors
+from aerolab.optimize.evaluate import Evaluator
+from aerolab.optimize.executors import ExecutorLike
+from aerolab.optimize.result import IterationRecord, OptimizeResult
+from aerolab.results import Status
+
+#: Points of the fine polyline on which `panel_nodes` places the nodes (a curvature-weighted
+#: repaneling of the contour spline, `Airfoil.repanel`).
+FINE_POINTS = 800
+
+
+def _cumulative(d: np.ndarray) -> np.ndarray:
+    """Cumulative sums along axis 1 with a leading zero."""
+    return np.concatenate([np.zeros((d.shape[0], 1)), np.cumsum(d, axis=1)], axis=1)
+
+
+def _interp_rows(xq: np.ndarray, x: np.ndarray, *ys: np.ndarray) -> list[np.ndarray]:
+    """Row-wise linear interpolation: ``y_r(xq_r)`` for each row ``r`` (``x`` increasing)."""
+    k, m = x.shape
+    j = np.empty(xq.shape, dtype=np.intp)
+    for r in range(k):
+        j[r] = np.searchsorted(x[r], xq[r], side="right") - 1
+    j = np.clip(j, 0, m - 2)
+    rows = np.arange(k)[:, None]
+    x0, x1 = x[rows, j], x[rows, j + 1]
+    t = np.clip((xq - x0) / np.where(x1 > x0, x1 - x0, 1.0), 0.0, 1.0)
+    return [y[rows, j] + t * (y[rows, j + 1] - y[rows, j]) for y in ys]
+
+
+def panel_nodes(X: np.ndarray, Y: np.ndarray, n_panels: int = 160) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes of a batch of contours given as fine polylines, by one rule of their shape.
+
+    Parameters
+    ----------
+    X, Y : ndarray (k, M) or (M,)
+        Fine polylines in Selig order (``M`` several times ``n_panels``; `FINE_POINTS`).
+    n_panels : int
+        Panels of the result (rounded up to even), half on each surface.
+
+    Returns
+    -------
+    X, Y : ndarray (k, n_panels + 1)
+
+    Notes
+    -----
+    On each polyline: arc length ``s``; curvature from the turning angle of the segments,
+    smoothed over 5 points and capped at the ends by its median (the trailing-edge points
+    are no curvature); the stretched arc length ``ds* = (1 + (kappa S)^0.7) ds`` of
+    `Airfoil.repanel` (``S`` the perimeter); the leading edge, the point farthest from the
+    trailing-edge midpoint (a parabola through the three farthest polyline points); on each
+    surface, cosine steps in the stretched arc length from the leading edge. The nodes lie on
+    the polyline (linear interpolation).
+    """
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    Y = np.atleast_2d(np.asarray(Y, dtype=float))
+    n = max(int(n_panels), 10)
+    n += n % 2
+    half = n // 2
+    dx, dy = np.diff(X, axis=1), np.diff(Y, axis=1)
+    ds = np.hypot(dx, dy)
+    s = _cumulative(ds)
+    total = s[:, -1:]
+    # curvature at interior points: turning angle over the mean of the two segment lengths
+    ang = np.arctan2(dy, dx)
+    turn = np.angle(np.exp(1j * (ang[:, 1:] - ang[:, :-1])))
+    kappa = np.abs(turn) / np.maximum(0.5 * (ds[:, 1:] + ds[:, :-1]), 1e-300)
+    kappa = np.concatenate([kappa[:, :1], kappa, kappa[:, -1:]], axis=1)
+    pad = np.concatenate([kappa[:, :1], kappa[:, :1], kappa, kappa[:, -1:], kappa[:, -1:]], axis=1)
+    kappa = (pad[:, :-4] + pad[:, 1:-3] + pad[:, 2:-2] + pad[:, 3:-1] + pad[:, 4:]) / 5.0
+    frac = s / total
+    ends = (frac < 0.02) | (frac > 0.98)
+    med = np.median(kappa, axis=1, keepdims=True)
+    kappa = np.where(ends, np.minimum(kappa, med), kappa)
+    w = 1.0 + (kappa * total) ** 0.7
+    stretched = _cumulative(0.5 * (w[:, 1:] + w[:, :-1]) * ds)
+    # leading edge: farthest from the trailing-edge midpoint, refined by a parabola in s
+    tex = 0.5 * (X[:, :1] + X[:, -1:])
+    tey = 0.5 * (Y[:, :1] + Y[:, -1:])
+    dist = np.hypot(X - tex, Y - tey)
+    rows = np.arange(X.shape[0])
+    i = np.clip(np.argmax(dist, axis=1), 1, X.shape[1] - 2)
+    s0, s1, s2 = s[rows, i - 1], s[rows, i], s[rows, i + 1]
+    d0, d1, d2 = dist[rows, i - 1], dist[rows, i], dist[rows, i + 1]
+    # vertex of the parabola through (s0, d0), (s1, d1), (s2, d2)
+    num = (s1 - s0) ** 2 * (d1 - d2) - (s1 - s2) ** 2 * (d1 - d0)
+    den = (s1 - s0) * (d1 - d2) - (s1 - s2) * (d1 - d0)
+    ok = np.abs(den) > 1e-300
+    s_le = np.where(ok, s1 - 0.5 * num / np.where(ok, den, 1.0), s1)
+    s_le = np.clip(s_le, s0, s2)
+    (sig_le,) = _interp_rows(s_le[:, None], s, stretched)
+    t = 0.5 * (1.0 - np.cos(np.pi * np.linspace(0.0, 1.0, half + 1)))
+    sig_end = stretched[:, -1:]
+    target = np.concatenate([sig_le * t, sig_le + (sig_end - sig_le) * t[1:]], axis=1)
+    (snew,) = _interp_rows(target, stretched, s)
+    snew[:, half] = s_le
+    xn, yn = _interp_rows(snew, s, X, Y)
+    return xn, yn
+
+
+# ------------------------------------------------------------------------------ staged design
+
+
+@dataclass(frozen=True, eq=False)
+class StageResiduals:
+    """Residual vectors of a batch of designs: the Cp residuals of `CpMismatch` and one more
+    column, the square root of its thickness penalty, so that the sum of squares of a row is
+    the objective value (`CpMismatch.evaluate`). Picklable, for worker processes."""
+
+    fun: CpMismatch
+
+    def __call__(self, V: np.ndarray) -> np.ndarray:
+        V = np.asarray(V, dtype=float)
+        batch = np.atleast_2d(V)
+        R = self.fun.residuals(batch)
+        pen = np.sqrt(self.fun.penalty * self.fun.thickness_violation(batch))
+        out = np.column_stack([R, pen])
+        return out[0] if V.ndim == 1 else out
+
+
+#: Normal modes of the refinement stages after the CST stage; the last one repeats while a
+#: stage still lowers the rms by more than `STALL`.
+SCHEDULE = (24, 48, 96)
+#: Relative rms decrease below which an iteration ends its stage, and a stage of the last mode
+#: count ends the refinement.
+STALL = 0.05
+#: Damping factors of the Levenberg-Marquardt candidates, relative to the largest singular value.
+DAMPING = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
+
+
+@dataclass(frozen=True)
+class Refined:
+    """The outcome of `refine`: the last stage's parameterization and design vector."""
+
+    modes: NormalModes
+    v: np.ndarray
+    fun: float
+    nfev: int
+    history: tuple[IterationRecord, ...]
+    status: Status
+    message: str
+
+
+def _stage(
+    evaluator: Evaluator,
+    m: int,
+    r0: np.ndarray,
+    budget: int,
+    step: float,
+    nit0: int,
+    max_iter: int = 12,
+) -> tuple[np.ndarray, np.ndarray, int, list[IterationRecord], bool]:
+    """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
+    ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
+    `DAMPING` factor); the best candidate is taken if it lowers the objective."""
+    v = np.zeros(m)
+    r = r0
+    used = 0
+    records: list[IterationRecord] = []
+    stalled = False
+    for _ in range(max_iter):
+        if used + 2 * m + len(DAMPING) > budget:
+            break
+        t0 = time.perf_counter()
+        E = step * np.eye(m)
+        R, _ = evaluator.evaluate(np.vstack([v + E, v - E]))
+        used += 2 * m
+        J = (R[:m] - R[m:]).T / (2.0 * step)
+        if not np.all(np.isfinite(J)):
+            stalled = True
+            break
+        U, S, Vt = np.linalg.svd(J, full_matrices=False)
+        g = U.T @ r
+        C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
+        RC, _ = evaluator.evaluate(C)
+        used += len(DAMPING)
+        vals = np.where(np.all(np.isfinite(RC), axis=1), np.sum(RC**2, axis=1), np.inf)
+        j = int(np.argmin(vals))
+        old = float(np.sum(r**2))
+        if not vals[j] < old:
+            stalled = True
+            break
+        records.append(
+            IterationRecord(
+                nit=nit0 + len(records) + 1,
+                fun=float(vals[j]),
+                grad_norm=float(np.max(np.abs(2.0 * J.T @ r))),
+                step=float(np.linalg.norm(C[j] - v)),
+                nfev=2 * m + len(DAMPING),
+                wall_time=time.perf_counter() - t0,
+            )
+        )
+        v, r = C[j], RC[j]
+        if np.sqrt(vals[j]) > (1.0 - STALL) * np.sqrt(old):
+            break
+    return v, r, used, records, stalled
+
+
+def refine(
+    target: TargetCp,
+    base: Airfoil,
+    *,
+    schedule: tuple[int, ...] = SCHEDULE,
+    solver: str = "panel",
+    xs: np.ndarray | None = None,
+    min_thickness: float | np.ndarray = 0.0,
+    n_panels: int = 160,
+    executor: ExecutorLike = None,
+    journal: str | None = None,
+    maxfev: int = 2800,
+    rms_goal: float | None = None,
+    fd_step: float | None = None,
+    nit0: int = 0,
+) -> Refined:
+    """Stages of normal modes (`NormalModes`) on ``base``, each solved by Levenberg-Marquardt.
+
+    Stage ``k`` moves the fine polyline of stage ``k - 1``'s result along its normals by
+    ``schedule[k]`` modes (the last count repeats); each stage starts at ``v = 0`` on its own
+    base, so the node spacing stays that of the rule and the linearization is fresh. A stage
+    ends when an iteration lowers the rms by less than `STALL` (relative) or finds no better
+    candidate; the refinement ends at ``rms_goal``, at ``maxfev`` evaluations, or when a stage
+    of the last mode count lowers the rms by less than `STALL`.
+
+    Parameters
+    ----------
+    target : TargetCp
+    base : Airfoil
+        The shape to refine (its spline is sampled afresh for the first stage).
+    schedule : tuple of int
+        Modes of each stage.
+    solver, xs, min_thickness : see `CpMismatch`
+    n_panels : int
+        Panels of the designs.
+    executor : None, int, str or Executor
+        Where the batches run (see `aerolab.optimize.minimize`).
+    journal : path, optional
+        Stage ``k``'s evaluations go to ``{journal}.nm{k}`` (each bound to its stage).
+    maxfev : int
+        Evaluations of all stages together.
+    rms_goal : float, optional
+    fd_step : float, optional
+        Central-difference step of the mode amplitudes (chord units): 1e-6 with the panel
+        solver, 1e-4 with XFOIL (5 decimals of Cp).
+    nit0 : int
+        Iteration number before the first stage (for the records).
+
+    Returns
+    -------
+    Refined
+    """
+    if not schedule or any(int(m) < 2 for m in schedule):
+        raise InputError(f"refinement schedule needs mode counts of at least 2, got {schedule}")
+    step = float(fd_step if fd_step is not None else (1e-4 if solver == "xfoil" else 1e-6))
+    goal = -1.0 if rms_goal is None else float(rms_goal)
+    used = 0
+    records: list[IterationRecord] = []
+    polyline, resample = base, True
+    r: np.ndarray | None = None
+    status, message = Status.LIMIT, f"evaluation limit ({maxfev}) reached"
+    prev_end = np.inf
+    modes: NormalModes | None = None
+    v = np.zeros(0)
+    with executors.resolved(executor) as pool:
+        for k in itertools.count():
+            m = int(schedule[min(k, len(schedule) - 1)])
+            if modes is not None and used + 2 * m + len(DAMPING) + 1 > maxfev:
+                break
+            modes_k = NormalModes(polyline, m, n_panels, resample=resample)
+            fun = CpMismatch(
+                target, modes_k, solver=solver, xs=stations() if xs is None else xs,
+                min_thickness=min_thickness,
+            )
+            path = None if journal is None else f"{journal}.nm{k + 1}"
+            problem = {"stage": k + 1, "modes": m, "step": step}
+            with Evaluator(
+                StageResiduals(fun),
+                m,
+                executor=pool,
+                vectorized=True,
+                journal=path,
+                problem=problem,
+            ) as ev:
+                if r is None:  # the first base; later ones start where the last stage ended
+                    R0, _ = ev.evaluate(np.zeros((1, m)))
+                    used += 1
+                    r = R0[0]
+                    if not np.all(np.isfinite(r)):
+                        raise EvaluationError("the panel solver failed on the refinement's base")
+                modes, v = modes_k, np.zeros(m)
+                if float(np.sqrt(np.sum(r**2))) <= goal:
+                    status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
+                    break
+                v, r, n, recs, _ = _stage(ev, m, r, maxfev - used, step, nit0 + len(records))
+            used += n
+            records.extend(recs)
+            rms = float(np.sqrt(np.sum(r**2)))
+            if rms <= goal:
+                status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
+                break
+            if k >= len(schedule) - 1 and rms > (1.0 - STALL) * prev_end:
+                status = Status.SUCCESS
+                message = (
+                    f"converged: a stage of {m} normal modes lowered the rms by less than "
+                    f"{STALL:.0%}"
+                )
+                break
+            prev_end = rms
+            X, Y = modes.polylines(v)
+            polyline, resample = Airfoil(X[0], Y[0], base.name), False
+    assert modes is not None and r is not None
+    return Refined(modes, v, float(np.sum(r**2)), used, tuple(records), status, message)
+
+
+#: Evaluations of the CST stage of ``params="auto"`` (it reaches its floor in 150 to 250).
+CST_EVALUATIONS = 200
+#: Default evaluation budget of ``params="auto"``, both stages together.
+AUTO_MAXFEV = 3000
+
+
+def design_auto(
+    target: TargetCp,
+    start: Airfoil,
+    *,
+    method: str = "parqnm",
+    executor: ExecutorLike = None,
+    solver: str = "panel",
+    journal: str | None = None,
+    options: dict[str, Any] | None = None,
+    n_panels: int = 160,
+    min_thickness: float | np.ndarray = 0.0,
+    closed_te: bool = False,
+    precondition: bool = True,
+    rms_goal: float | None = None,
+    xs: np.ndarray | None = None,
+    quiet: bool = True,
+    journal_repair: bool = False,
+) -> DesignResult:
+    """``design(params="auto")``: a CST-8 stage, then normal-mode refinement (`refine`).
+
+    The CST stage (``method`` on 16 sensitivity-scaled CST coefficients fitted to ``start``,
+    at most `CST_EVALUATIONS`) finds the gross shape; `refine` then moves the contour along
+    its normals in stages of 24, 48 and 96 smooth modes. ``options["maxfev"]`` (default
+    `AUTO_MAXFEV`) bounds both stages together; the other options go to the CST stage. The
+    result's ``parameters`` are the last stage's mode amplitudes (``nm_0`` ...; their start
+    values 0, that stage's base).
+    """
+    t0 = time.perf_counter()
+    opts = dict(options or {})
+    maxfev = int(opts.pop("maxfev", AUTO_MAXFEV))
+    if maxfev < 1:
+        raise InputError(f"maxfev must be at least 1, got {maxfev}")
+    with executors.resolved(executor) as pool:
+        first = design(
+            target,
+            start,
+            "cst:8",
+            method=method,
+            executor=pool,
+            solver=solver,
+            journal=journal,
+            options={**opts, "maxfev": min(CST_EVALUATIONS, maxfev)},
+            n_panels=n_panels,
+            min_thickness=min_thickness,
+            closed_te=closed_te,
+            precondition=precondition,
+            rms_goal=rms_goal,
+            xs=xs,
+            quiet=quiet,
+            journal_repair=journal_repair,
+        )
+        left = maxfev - first.evaluations
+        if (rms_goal is not None and first.rms_dcp <= rms_goal) or left < 10:
+            return _relabel(first, t0)
+        ref = refine(
+            target,
+            first.airfoil,
+            solver=solver,
+            xs=first.xs,
+            min_thickness=min_thickness,
+            n_panels=n_panels,
+            executor=pool,
+            journal=journal,
+            maxfev=left,
+            rms_goal=rms_goal,
+            nit0=int(first.result.nit),
+        )
+    fun = CpMismatch(target, ref.modes, solver=solver, xs=first.xs, min_thickness=min_thickness)
+    cu, cl = fun.surface_cp(ref.v[None])
+    rms = float(np.sqrt(np.sum(fun.residuals_of(cu, cl) ** 2)))
+    evaluations = first.evaluations + ref.nfev
+    history = tuple(first.result.history) + ref.history
+    counts = np.concatenate(
+        [first.history_evaluations, first.evaluations + np.cumsum([r.nfev for r in ref.history])]
+    )
+    values = np.concatenate(
+        [first.history_rms, np.sqrt(np.maximum([r.fun for r in ref.history], 0.0))]
+    )
+    wall = time.perf_counter() - t0
+    result = OptimizeResult(
+        x=ref.v,
+        fun=ref.fun,
+        jac=None,
+        nit=len(history),
+        nfev=evaluations - first.preconditioning_evaluations,
+        success=ref.status == Status.SUCCESS,
+        status=ref.status,
+        message=f"CST stage: {first.message}; refinement: {ref.message}",
+        method=f"{first.method}+lm",
+        history=history,
+        wall_time=wall,
+    )
+    name = f"design ({start.name} to {target.name}, alpha {target.alpha_deg:g})"
+    return DesignResult(
+        airfoil=ref.modes.airfoil(ref.v, name),
+        start=first.start,
+        target=target,
+        rms_dcp=rms,
+        rms_dcp_start=first.rms_dcp_start,
+        result=result,
+        xs=first.xs,
+        cp_upper=cu[0],
+        cp_lower=cl[0],
+        params="auto",
+        parameters=ref.modes.parameters(ref.v),
+        parameters_start=ref.modes.parameters(),
+        solver=solver,
+        method=f"{first.method}+lm",
+        evaluations=evaluations,
+        preconditioning_evaluations=first.preconditioning_evaluations,
+        history_evaluations=counts,
+        history_rms=values,
+        wall_time=wall,
+    )
+
+
+def _relabel(run: DesignResult, t0: float) -> DesignResult:
+    """A CST-stage result as the result of ``params="auto"``."""
+    return dataclasses.replace(run, params="auto", wall_time=time.perf_counter() - t0)
