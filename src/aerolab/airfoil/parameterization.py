@@ -461,8 +461,7 @@ class NormalModes:
         if v.shape != (self.n_vars,):
             raise InputError(f"normal-mode parameters need {self.n_vars} values, got {v.size}")
         return Parameters(
-            Parameter(f"nm_{i}", float(a), scale=self.SCALE, units="chord")
-            for i, a in enumerate(v)
+            Parameter(f"nm_{i}", float(a), scale=self.SCALE, units="chord") for i, a in enumerate(v)
         )
 
     def displacement(self, V: np.ndarray) -> np.ndarray:

@@ -295,7 +295,10 @@ def refine(
                 break
             modes_k = NormalModes(polyline, m, n_panels, resample=resample)
             fun = CpMismatch(
-                target, modes_k, solver=solver, xs=stations() if xs is None else xs,
+                target,
+                modes_k,
+                solver=solver,
+                xs=stations() if xs is None else xs,
                 min_thickness=min_thickness,
             )
             path = None if journal is None else f"{journal}.nm{k + 1}"

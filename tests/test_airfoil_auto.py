@@ -1,0 +1,191 @@
+"""Inverse design with ``params="auto"``: one paneling rule, normal modes, any realizable target.
+
+Every realizable case starts from NACA 0012 (with the target's trailing-edge gap) and must reach
+rms dCp <= 2e-3 at the 60 stations, a shape within 2e-3 chord of the true section everywhere
+(`shape_error`), in at most 3000 evaluations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aerolab.airfoil import Airfoil, naca
+from aerolab.airfoil.geometry import shape_error
+from aerolab.airfoil.inverse import TargetCp, design, rms_against, stations
+from aerolab.airfoil.naca import camber5
+from aerolab.airfoil.parameterization import NormalModes, parse_spec
+from aerolab.airfoil.refine import panel_nodes
+from aerolab.errors import InputError
+
+
+def karman_trefftz(zeta0: complex, tau_deg: float, n: int = 4001) -> Airfoil:
+    """The exact Karman-Trefftz contour (formulas of tests/test_airfoil_panel.py), unit chord:
+    the circle through ``zeta = 1`` about ``zeta0`` mapped by
+    ``(z - k) / (z + k) = ((zeta - 1) / (zeta + 1))^k``, ``k = 2 - tau / 180 deg``."""
+    k = 2.0 - tau_deg / 180.0
+    radius = abs(1.0 - zeta0)
+    beta = -np.angle(1.0 - zeta0)
+    zeta = zeta0 + radius * np.exp(1j * (-beta + np.linspace(0.0, 2.0 * np.pi, n)))
+    with np.errstate(all="ignore"):
+        r = ((zeta - 1.0) / (zeta + 1.0)) ** k
+        z = k * (1.0 + r) / (1.0 - r)
+    z[0] = z[-1] = k  # the trailing edge, where the map is 0/0
+    return Airfoil(z.real, z.imag, f"Karman-Trefftz {zeta0} {tau_deg:g}").normalize()
+
+
+def _nodes(foil: Airfoil) -> Airfoil:
+    fine = foil.repanel(800)
+    X, Y = panel_nodes(fine.x, fine.y, 160)
+    return Airfoil(X[0], Y[0], foil.name)
+
+
+def test_one_paneling_rule_makes_the_cp_a_function_of_the_shape():
+    xs = stations()
+    for code in ("2412", "23012"):
+        target = TargetCp.from_airfoil(naca(code, 640), 4.0)  # on naca(...).repanel(160)
+        # the same shape from other resolutions, paneled by the same rule: the same Cp
+        for src in (120, 320):
+            assert rms_against(target, naca(code, src).repanel(160), xs) < 3e-4
+            assert rms_against(target, _nodes(naca(code, src)), xs) < 5e-4
+        # the section's own nodes (cosine in x) are another rule: a floor no design goes below
+        assert rms_against(target, naca(code, 160), xs) > 2.5e-3
+    # panel_nodes places the nodes of Airfoil.repanel, batched, on a fine polyline
+    a = naca("4412", 400)
+    b = _nodes(a)
+    r = a.repanel(160)
+    assert np.max(np.hypot(b.x - r.x, b.y - r.y)) < 2e-3
+    assert rms_against(TargetCp.from_airfoil(a, 2.0), b, xs) < 1e-4
+
+
+def test_normal_modes_move_along_the_normals_and_keep_the_trailing_edge():
+    base = naca("2412")
+    p, v0 = parse_spec("nm:12", base)
+    assert isinstance(p, NormalModes) and p.n_vars == 12 and np.all(v0 == 0)
+    assert list(p.parameters())[:2] == ["nm_0", "nm_1"] and p.parameters()["nm_0"].units == "chord"
+    X0, Y0 = p.coordinates(v0)
+    assert X0.shape == (1, 161)
+    # the base with v = 0: the rule's nodes of the base
+    assert np.max(np.hypot(X0[0] - base.repanel(160).x, Y0[0] - base.repanel(160).y)) < 2e-3
+    v = np.zeros(12)
+    v[2] = 1e-3  # a mode on the upper surface (the modes run TE, upper, LE, lower, TE)
+    Xf, Yf = p.polylines(np.vstack([v0, v]))
+    move = np.hypot(Xf[1] - Xf[0], Yf[1] - Yf[0])
+    assert move[0] == move[-1] == 0.0  # trailing-edge points kept: the gap is kept
+    assert 5e-4 < move.max() <= 1e-3 + 1e-12
+    # outward: a positive amplitude on an upper-surface mode raises the upper surface
+    i = int(np.argmax(move))
+    assert i < Xf.shape[1] // 2 and Yf[1][i] > Yf[0][i] and Xf[0][i] > 0.05
+    assert p.airfoil(v).te_gap == pytest.approx(base.te_gap, rel=1e-9)
+    for bad in ("nm:1", "nm:x", "nm:500"):
+        with pytest.raises(InputError, match="nm"):
+            parse_spec(bad, base)
+
+
+def test_reflexed_camber_lines_have_the_published_design_properties():
+    # NACA 5-digit camber lines for design lift 0.3 (Abbott & von Doenhoff; reflexed constants
+    # m, k1, k2/k1 = 0.1300, 51.990, 0.000764 ... 0.4410, 3.191, 0.1355): maximum camber at p,
+    # thin-airfoil ideal lift pi A1 = 0.3 and, for the reflexed lines, no quarter-chord moment
+    theta = np.linspace(0.0, np.pi, 200001)
+    x = 0.5 * (1.0 - np.cos(theta))
+    for p in (0.10, 0.15, 0.20, 0.25):
+        for reflex in (False, True):
+            yc, dyc = camber5(x, 0.3, p, reflex)
+            a1, a2 = (2 / np.pi * np.trapezoid(dyc * np.cos(n * theta), theta) for n in (1, 2))
+            cm = -np.pi / 4 * (a1 - a2)
+            assert x[np.argmax(yc)] == pytest.approx(p, abs=1e-3)
+            assert np.pi * a1 == pytest.approx(0.3, abs=0.006)
+            if reflex:
+                assert abs(cm) < 2e-3
+            else:
+                assert cm < -7e-3  # a simple line carries a nose-down moment
+    # 23112 and 25112 are such sections
+    assert naca("23112").name == "NACA 23112" and naca("25112").max_thickness == pytest.approx(
+        0.12, abs=2e-3
+    )
+
+
+def _check_realizable(true: Airfoil, alpha_deg: float) -> None:
+    target = TargetCp.from_airfoil(true, alpha_deg)
+    start = naca("0012").set_te_gap(true.te_gap)
+    run = design(target, start)  # params="auto" is the default
+    assert run.params == "auto" and run.success, run.message
+    assert run.rms_dcp_start > 0.05
+    assert run.rms_dcp <= 2e-3
+    assert shape_error(run.airfoil, true) <= 2e-3
+    assert run.evaluations <= 3000
+    # the reported rms is the designed airfoil's own (panel solver on its nodes)
+    assert rms_against(target, run.airfoil, run.xs) == pytest.approx(run.rms_dcp, rel=1e-6)
+    # the history is monotone and ends at the reported value
+    assert np.all(np.diff(run.history_rms) <= 1e-15)
+    assert run.history_rms[-1] == pytest.approx(run.rms_dcp, rel=1e-6)
+    assert run.history_evaluations[-1] <= run.evaluations
+
+
+@pytest.mark.parametrize(
+    ("code", "alpha_deg"),
+    [
+        ("2412", 4.0),  # camber-line kink at 40 %
+        ("4412", 2.0),
+        ("6409", 3.0),  # 6 % camber, 9 % thick
+        ("23012", 4.0),
+        ("23015", 2.0),
+        ("23112", 3.0),  # reflexed
+        ("25112", 3.0),  # reflexed
+        ("0024", 2.0),  # thick
+        ("4424", 3.0),  # thick, cambered
+    ],
+)
+def test_auto_matches_naca_sections(code, alpha_deg):
+    _check_realizable(naca(code, 400), alpha_deg)
+
+
+@pytest.mark.parametrize(
+    ("zeta0", "tau_deg", "alpha_deg"), [(-0.1 + 0.1j, 10.0, 3.0), (-0.08 + 0.05j, 5.0, 2.0)]
+)
+def test_auto_matches_karman_trefftz_sections(zeta0, tau_deg, alpha_deg):
+    _check_realizable(karman_trefftz(zeta0, tau_deg), alpha_deg)
+
+
+def test_auto_matches_a_coordinate_file(tmp_path):
+    # a section written with 6 decimals, as published files are, and read back
+    path = naca("4415", 200).with_name("my section").to_file(tmp_path / "my.dat")
+    text = path.read_text().splitlines()
+    rows = [f"{float(a):.6f} {float(b):.6f}" for a, b in (line.split() for line in text[1:])]
+    path.write_text("\n".join([text[0], *rows]) + "\n")
+    true = Airfoil.from_file(path)
+    _check_realizable(true, 3.0)
+    # the Cp of the file, written and read as a Cp file, is a target as well (taken as given)
+    cp = TargetCp.from_airfoil(true, 3.0).to_file(tmp_path / "my.cp")
+    run = design(TargetCp.from_file(cp, 3.0), naca("0012").set_te_gap(true.te_gap))
+    assert run.rms_dcp <= 2e-3 and shape_error(run.airfoil, true) <= 2e-3
+
+
+def _curvature_sign_changes(x: np.ndarray, y: np.ndarray) -> int:
+    d2 = np.gradient(np.gradient(y, x), x)
+    keep = (x > 0.05) & (x < 0.95)
+    return int(np.sum(np.diff(np.sign(d2[keep])) != 0))
+
+
+def test_a_target_that_is_not_realizable_ends_with_a_smooth_closest_shape():
+    # NACA 2412's Cp with its upper rooftop flattened from 10 to 50 % chord at the 10 % value,
+    # then a jump back to the original recovery: a Cp step no attached inviscid flow has
+    true = TargetCp.from_airfoil(naca("2412"), 4.0)
+    xu, cu = true.x_upper, true.cp_upper.copy()
+    band = (xu >= 0.1) & (xu <= 0.5)
+    cu[band] = np.interp(0.1, xu, cu)
+    target = TargetCp(xu, cu, true.x_lower, true.cp_lower, 4.0, name="flat rooftop")
+    run = design(target, naca("0012"))
+    assert run.status.name in ("SUCCESS", "LIMIT") and run.evaluations <= 3000
+    assert np.isfinite(run.rms_dcp) and run.rms_dcp < 0.15 * run.rms_dcp_start
+    assert run.rms_dcp > 5e-3  # the step is not met: the closest shape, not a blow-up
+    a = run.airfoil
+    xs = np.linspace(0.01, 0.99, 400)
+    assert a.thickness(xs).min() > 5e-3 and a.max_thickness < 0.2
+    for surface in (a.upper(), a.lower()):
+        assert _curvature_sign_changes(*surface) <= 2  # no wiggles
+    # the mismatch lies on the upper surface, where the target was edited
+    tu, tl = target.at(run.xs)
+    upper = np.sqrt(np.mean((run.cp_upper - tu) ** 2))
+    lower = np.sqrt(np.mean((run.cp_lower - tl) ** 2))
+    assert lower < 0.02 and upper > 2 * lower
