@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from aerolab.airfoil.refine import DAMPING, SCHEDULE
 from aerolab.cli import main
 from aerolab.studies import airfoil_design
 
@@ -38,7 +39,8 @@ def test_study_command(tmp_path, capsys):
     cores = os.cpu_count() or 1
     workers = cores if cores > 1 else 0
     assert result["workers"] == workers and result["cores"] == cores
-    assert result["solver_seconds"] == 60.0 and result["processors"] == 32
+    # 2n processors, n the design variables of the last stage of params="auto" (96 modes)
+    assert result["solver_seconds"] == 60.0 and result["processors"] == 192
     assert result["warmup_seconds"] > 0
     assert result["measured_columns"] == ["wall_time"]
     assert result["modelled_columns"] == ["modelled_time"]
@@ -53,11 +55,17 @@ def test_study_command(tmp_path, capsys):
         assert result["modelled_time"][row["label"]] == row["modelled_time"]
     assert seq["rounds"] == seq["evaluations"]  # sequential: every evaluation is a round
     assert par["rounds"] < 0.1 * seq["rounds"]
-    # the whole QNMDIF run went one point at a time
-    assert set(result["runs"][seq["label"]]["optimize"]["evaluations"]["batch_computed"]) <= {
-        0,
-        1,
-    }
+    # QNMDIF's (CST) stage went one point at a time; the batches of params="auto"'s
+    # refinement (Jacobians of 2m points, the candidate steps) are the only larger ones
+    refinement = {len(DAMPING)} | {2 * m for m in SCHEDULE}
+    assert (
+        set(result["runs"][seq["label"]]["optimize"]["evaluations"]["batch_computed"])
+        <= {
+            0,
+            1,
+        }
+        | refinement
+    )
     for name in ("cp.png", "shapes.png", "convergence.png", "times.png", "report.html"):
         assert (out / name).is_file()
     report = (out / "report.html").read_text()
@@ -70,7 +78,8 @@ def test_json_and_solver_seconds_in_process(capsys):
     assert data["workers"] == 0 and data["solver_seconds"] == 2.5
     assert any("measured wall time" in h for h in data["headers"])
     assert any("modelled time" in h and "2.5 s a run" in h for h in data["headers"])
-    rounds = data["headers"].index("rounds (32 procs)")
+    # 2n processors, n the design variables of the last stage of params="auto"
+    rounds = next(i for i, h in enumerate(data["headers"]) if h.startswith("rounds ("))
     modelled = next(i for i, h in enumerate(data["headers"]) if h.startswith("modelled"))
     par, seq = data["rows"]
     assert par[0] == "PARQNM (in-process)"

@@ -223,6 +223,7 @@ class TargetCp:
         at the leading edge), on one rule by 4e-5 to 3e-4. ``n_panels=None`` keeps the
         airfoil's own nodes (a CST shape against CST designs, which have the CST's nodes).
         """
+        shape = airfoil
         if solver == "panel" and n_panels is not None:
             airfoil = airfoil.repanel(n_panels)
         if solver == "xfoil":
@@ -250,7 +251,7 @@ class TargetCp:
         else:
             raise InputError(f"unknown solver {solver!r}; choose 'panel' or 'xfoil'")
         (xu, cu), (xl, cl) = split_surfaces(x, cp)
-        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), airfoil.name, shape=airfoil)
+        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), airfoil.name, shape=shape)
 
     @classmethod
     def from_file(
@@ -1381,6 +1382,9 @@ def design(
             xs=xs,
             quiet=quiet,
             journal_repair=journal_repair,
+            te_gap=te_gap,
+            weights=weights,
+            constraints=constraints,
         )
     t0 = time.perf_counter()
     points = tuple(target) if isinstance(target, list | tuple) else (target,)

@@ -18,19 +18,27 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from aerolab.airfoil.geometry import Airfoil
-from aerolab.airfoil.inverse import CpMismatch, DesignResult, TargetCp, design, stations
+from aerolab.airfoil.geometry import Airfoil, shape_error
+from aerolab.airfoil.inverse import (
+    Constraints,
+    CpMismatch,
+    DesignResult,
+    TargetCp,
+    design,
+    stations,
+)
 from aerolab.airfoil.parameterization import NormalModes
 from aerolab.errors import EvaluationError, InputError
 from aerolab.optimize import executors
 from aerolab.optimize.evaluate import Evaluator
 from aerolab.optimize.executors import ExecutorLike
-from aerolab.optimize.result import IterationRecord, OptimizeResult
+from aerolab.optimize.result import EvaluationStats, IterationRecord, OptimizeResult
 from aerolab.results import Status
 
 #: Points of the fine polyline on which `panel_nodes` places the nodes (a curvature-weighted
@@ -131,18 +139,15 @@ def panel_nodes(X: np.ndarray, Y: np.ndarray, n_panels: int = 160) -> tuple[np.n
 
 @dataclass(frozen=True, eq=False)
 class StageResiduals:
-    """Residual vectors of a batch of designs: the Cp residuals of `CpMismatch` and one more
-    column, the square root of its thickness penalty, so that the sum of squares of a row is
-    the objective value (`CpMismatch.evaluate`). Picklable, for worker processes."""
+    """Residual vectors of a batch of designs, whose sums of squares are the objective values
+    (`CpMismatch.objective_residuals`: Cp residuals, thickness shortfalls, constraint
+    violations). Picklable, for worker processes."""
 
     fun: CpMismatch
 
     def __call__(self, V: np.ndarray) -> np.ndarray:
         V = np.asarray(V, dtype=float)
-        batch = np.atleast_2d(V)
-        R = self.fun.residuals(batch)
-        pen = np.sqrt(self.fun.penalty * self.fun.thickness_violation(batch))
-        out = np.column_stack([R, pen])
+        out = self.fun.objective_residuals(np.atleast_2d(V))
         return out[0] if V.ndim == 1 else out
 
 
@@ -167,6 +172,7 @@ class Refined:
     history: tuple[IterationRecord, ...]
     status: Status
     message: str
+    evaluations: EvaluationStats = EvaluationStats()
 
 
 def _stage(
@@ -225,9 +231,11 @@ def _stage(
 
 
 def refine(
-    target: TargetCp,
+    target: TargetCp | Sequence[TargetCp],
     base: Airfoil,
     *,
+    weights: Sequence[float] | None = None,
+    constraints: Constraints | None = None,
     schedule: tuple[int, ...] = SCHEDULE,
     solver: str = "panel",
     xs: np.ndarray | None = None,
@@ -251,9 +259,10 @@ def refine(
 
     Parameters
     ----------
-    target : TargetCp
+    target : TargetCp or sequence of TargetCp
     base : Airfoil
         The shape to refine (its spline is sampled afresh for the first stage).
+    weights, constraints : see `CpMismatch`
     schedule : tuple of int
         Modes of each stage.
     solver, xs, min_thickness : see `CpMismatch`
@@ -286,6 +295,7 @@ def refine(
     r: np.ndarray | None = None
     status, message = Status.LIMIT, f"evaluation limit ({maxfev}) reached"
     prev_end = np.inf
+    stats = EvaluationStats()
     modes: NormalModes | None = None
     v = np.zeros(0)
     with executors.resolved(executor) as pool:
@@ -300,6 +310,8 @@ def refine(
                 solver=solver,
                 xs=stations() if xs is None else xs,
                 min_thickness=min_thickness,
+                weights=None if weights is None else tuple(weights),
+                constraints=constraints,
             )
             path = None if journal is None else f"{journal}.nm{k + 1}"
             problem = {"stage": k + 1, "modes": m, "step": step}
@@ -319,9 +331,11 @@ def refine(
                         raise EvaluationError("the panel solver failed on the refinement's base")
                 modes, v = modes_k, np.zeros(m)
                 if float(np.sqrt(np.sum(r**2))) <= goal:
+                    stats = _merged(stats, ev.stats)
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
                 v, r, n, recs, _ = _stage(ev, m, r, maxfev - used, step, nit0 + len(records))
+                stats = _merged(stats, ev.stats)
             used += n
             records.extend(recs)
             rms = float(np.sqrt(np.sum(r**2)))
@@ -339,7 +353,20 @@ def refine(
             X, Y = modes.polylines(v)
             polyline, resample = Airfoil(X[0], Y[0], base.name), False
     assert modes is not None and r is not None
-    return Refined(modes, v, float(np.sum(r**2)), used, tuple(records), status, message)
+    return Refined(modes, v, float(np.sum(r**2)), used, tuple(records), status, message, stats)
+
+
+def _merged(a: EvaluationStats, b: EvaluationStats) -> EvaluationStats:
+    """Counters of two evaluators (or of one evaluator's new batches) added up."""
+    counts = {
+        k: getattr(a, k) + getattr(b, k)
+        for k in ("requested", "computed", "replayed", "cached", "failed", "resubmitted")
+    }
+    return EvaluationStats(
+        **counts,
+        batch_wall_times=a.batch_wall_times + b.batch_wall_times,
+        batch_computed=a.batch_computed + b.batch_computed,
+    )
 
 
 #: Evaluations of the CST stage of ``params="auto"`` (it reaches its floor in 150 to 250).
@@ -349,7 +376,7 @@ AUTO_MAXFEV = 3000
 
 
 def design_auto(
-    target: TargetCp,
+    target: TargetCp | Sequence[TargetCp],
     start: Airfoil,
     *,
     method: str = "parqnm",
@@ -365,6 +392,9 @@ def design_auto(
     xs: np.ndarray | None = None,
     quiet: bool = True,
     journal_repair: bool = False,
+    te_gap: float | None = None,
+    weights: Sequence[float] | None = None,
+    constraints: Constraints | None = None,
 ) -> DesignResult:
     """``design(params="auto")``: a CST-8 stage, then normal-mode refinement (`refine`).
 
@@ -372,8 +402,9 @@ def design_auto(
     at most `CST_EVALUATIONS`) finds the gross shape; `refine` then moves the contour along
     its normals in stages of 24, 48 and 96 smooth modes. ``options["maxfev"]`` (default
     `AUTO_MAXFEV`) bounds both stages together; the other options go to the CST stage. The
-    result's ``parameters`` are the last stage's mode amplitudes (``nm_0`` ...; their start
-    values 0, that stage's base).
+    other arguments are those of `aerolab.airfoil.inverse.design`. The result's
+    ``parameters`` are the last stage's mode amplitudes (``nm_0`` ...; their start values 0,
+    that stage's base).
     """
     t0 = time.perf_counter()
     opts = dict(options or {})
@@ -398,13 +429,18 @@ def design_auto(
             xs=xs,
             quiet=quiet,
             journal_repair=journal_repair,
+            te_gap=te_gap,
+            weights=weights,
+            constraints=constraints,
         )
         left = maxfev - first.evaluations
         if (rms_goal is not None and first.rms_dcp <= rms_goal) or left < 10:
             return _relabel(first, t0)
         ref = refine(
-            target,
+            first.targets,
             first.airfoil,
+            weights=weights,
+            constraints=constraints,
             solver=solver,
             xs=first.xs,
             min_thickness=min_thickness,
@@ -415,8 +451,17 @@ def design_auto(
             rms_goal=rms_goal,
             nit0=int(first.result.nit),
         )
-    fun = CpMismatch(target, ref.modes, solver=solver, xs=first.xs, min_thickness=min_thickness)
-    cu, cl = fun.surface_cp(ref.v[None])
+    fun = CpMismatch(
+        first.targets,
+        ref.modes,
+        solver=solver,
+        xs=first.xs,
+        min_thickness=min_thickness,
+        weights=None if weights is None else tuple(weights),
+        constraints=constraints,
+    )
+    solved = fun.solve(ref.v[None])
+    cu, cl = fun.station_cp(solved)
     rms = float(np.sqrt(np.sum(fun.residuals_of(cu, cl) ** 2)))
     evaluations = first.evaluations + ref.nfev
     history = tuple(first.result.history) + ref.history
@@ -427,6 +472,7 @@ def design_auto(
         [first.history_rms, np.sqrt(np.maximum([r.fun for r in ref.history], 0.0))]
     )
     wall = time.perf_counter() - t0
+    label = f"{first.method}+lm"
     result = OptimizeResult(
         x=ref.v,
         fun=ref.fun,
@@ -436,31 +482,36 @@ def design_auto(
         success=ref.status == Status.SUCCESS,
         status=ref.status,
         message=f"CST stage: {first.message}; refinement: {ref.message}",
-        method=f"{first.method}+lm",
+        method=label,
         history=history,
+        evaluations=_merged(first.result.evaluations, ref.evaluations),
         wall_time=wall,
     )
-    name = f"design ({start.name} to {target.name}, alpha {target.alpha_deg:g})"
+    designed = ref.modes.airfoil(ref.v, first.airfoil.name)
+    shape = first.target.shape
     return DesignResult(
-        airfoil=ref.modes.airfoil(ref.v, name),
+        airfoil=designed,
         start=first.start,
-        target=target,
+        target=first.target,
         rms_dcp=rms,
         rms_dcp_start=first.rms_dcp_start,
         result=result,
         xs=first.xs,
-        cp_upper=cu[0],
-        cp_lower=cl[0],
+        cp_upper=cu[0, 0],
+        cp_lower=cl[0, 0],
         params="auto",
         parameters=ref.modes.parameters(ref.v),
         parameters_start=ref.modes.parameters(),
         solver=solver,
-        method=f"{first.method}+lm",
+        method=label,
         evaluations=evaluations,
         preconditioning_evaluations=first.preconditioning_evaluations,
         history_evaluations=counts,
         history_rms=values,
         wall_time=wall,
+        points=fun.points_of(solved, cu, cl),
+        constraints=fun.constraint_rows(solved),
+        max_shape_error=None if shape is None else shape_error(designed, shape),
     )
 
 

@@ -73,15 +73,28 @@ def write_analysis(out: dict[str, Any], directory: str | Path) -> Path:
 
 def parameters_table(runs: dict[str, DesignResult]) -> Table:
     """The design variables of one or more runs of the same parameterization: name, start value,
-    the final value of each run, bounds and units."""
+    the final value of each run, bounds and units. Runs whose variables differ (``auto`` runs
+    that ended in stages of different mode counts) get every name once, "-" where a run has
+    no such variable."""
     first = next(iter(runs.values()))
     finals = {label: run.parameters for label, run in runs.items()}
     one = len(runs) == 1
     headers = ["parameter", "start", *(["final"] if one else [f"final, {k}" for k in runs])]
     headers += ["lower", "upper", "units"]
+    known = dict(first.parameters_start.items())
+    for run in runs.values():
+        for name, p in run.parameters_start.items():
+            known.setdefault(name, p)
     rows = [
-        [name, p.value, *(f[name].value for f in finals.values()), p.lower, p.upper, p.units]
-        for name, p in first.parameters_start.items()
+        [
+            name,
+            p.value,
+            *(f[name].value if name in f else "-" for f in finals.values()),
+            p.lower,
+            p.upper,
+            p.units,
+        ]
+        for name, p in known.items()
     ]
     return Table(headers, rows, caption=f"Design parameters ({first.params})")
 
