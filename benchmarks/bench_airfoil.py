@@ -17,6 +17,10 @@
 4. The study (`aerolab airfoil study`, exact NACA 2412 target): PARQNM on the machine's cores
    and in-process against QNMDIF, the measured wall time and the modelled time of 2n processors
    with a 60 s solver (``--study-only``: this part alone).
+5. ``params="auto"`` on realizable targets (NACA 4- and 5-digit, reflexed, thick,
+   Karman-Trefftz) from NACA 0012 on one core, and the XFOIL + SciPy BFGS anchor on the exact
+   NACA 2412 in the same run (``--auto-only``: this part alone). Goals: rms dCp <= 2e-3 and
+   shape error <= 2e-3 chord in <= 3000 evaluations and <= 20 s each.
 
 Run: ``.venv/bin/python benchmarks/bench_airfoil.py [--quick] [--speed]``; writes the "airfoil"
 section of docs/benchmarks.md (``--speed``: only its time per new geometry).
@@ -217,7 +221,7 @@ def design_runs(quick: bool):
     from scipy.optimize import minimize as scipy_minimize
 
     shape = _target()
-    target = TargetCp.from_airfoil(shape, 4.0)
+    target = TargetCp.from_airfoil(shape, 4.0, n_panels=None)  # on the CST nodes
     start = naca("0012")
     rows = []
 
@@ -390,6 +394,168 @@ def study_markdown(rows, notes, params: str, solver_seconds: float, header: str)
     )
 
 
+# ----------------------------------------------------------------------------- 5. auto
+#: Realizable targets of params="auto": (label, airfoil factory, alpha). Each starts from NACA
+#: 0012 (with the target's trailing-edge gap, design()'s default).
+REALIZABLE = [
+    ("NACA 2412", lambda: naca("2412", 400), 4.0),
+    ("NACA 4412", lambda: naca("4412", 400), 2.0),
+    ("NACA 6409", lambda: naca("6409", 400), 3.0),
+    ("NACA 23012", lambda: naca("23012", 400), 4.0),
+    ("NACA 23015", lambda: naca("23015", 400), 2.0),
+    ("NACA 23112 (reflexed)", lambda: naca("23112", 400), 3.0),
+    ("NACA 25112 (reflexed)", lambda: naca("25112", 400), 3.0),
+    ("NACA 0024", lambda: naca("0024", 400), 2.0),
+    ("NACA 4424", lambda: naca("4424", 400), 3.0),
+    ("Karman-Trefftz -0.1+0.1i, 10 deg", lambda: _karman_trefftz(-0.1 + 0.1j, 10.0), 3.0),
+    ("Karman-Trefftz -0.08+0.05i, 5 deg", lambda: _karman_trefftz(-0.08 + 0.05j, 5.0), 2.0),
+]
+AUTO_HEADERS = [
+    "section",
+    "alpha [deg]",
+    "rms dCp",
+    "shape error [c]",
+    "evaluations",
+    "evals to rms 2e-3",
+    "wall time [s], 1 core",
+]
+
+
+def _karman_trefftz(zeta0: complex, tau_deg: float, n: int = 4001) -> Airfoil:
+    """The exact Karman-Trefftz contour (as in tests/test_airfoil_auto.py), unit chord."""
+    k = 2.0 - tau_deg / 180.0
+    radius, beta = abs(1.0 - zeta0), -np.angle(1.0 - zeta0)
+    zeta = zeta0 + radius * np.exp(1j * (-beta + np.linspace(0.0, 2.0 * np.pi, n)))
+    with np.errstate(all="ignore"):
+        r = ((zeta - 1.0) / (zeta + 1.0)) ** k
+        z = k * (1.0 + r) / (1.0 - r)
+    z[0] = z[-1] = k
+    return Airfoil(z.real, z.imag, f"KT {zeta0}").normalize()
+
+
+def realizable_targets():
+    """params="auto" on every REALIZABLE section, the panel solver on one thread."""
+    from aerolab.airfoil.geometry import shape_error
+
+    rows = []
+    old = os.environ.get("AEROLAB_NUM_THREADS")
+    os.environ["AEROLAB_NUM_THREADS"] = "1"  # one core: the batched solve is not split
+    try:
+        design(TargetCp.from_airfoil(naca("2412"), 4.0), naca("0012"), options={"maxfev": 60})
+        for label, make, alpha in REALIZABLE:
+            true = make()
+            run = design(TargetCp.from_airfoil(true, alpha), naca("0012"))
+            hit = run.evaluations_to(2e-3)
+            rows.append(
+                [
+                    label,
+                    alpha,
+                    run.rms_dcp,
+                    shape_error(run.airfoil, true),
+                    run.evaluations,
+                    "-" if hit is None else hit,
+                    run.wall_time,
+                ]
+            )
+            print(table(AUTO_HEADERS, rows[-1:]).splitlines()[-1], flush=True)
+    finally:
+        if old is None:
+            os.environ.pop("AEROLAB_NUM_THREADS", None)
+        else:
+            os.environ["AEROLAB_NUM_THREADS"] = old
+    return rows
+
+
+def xfoil_bfgs_anchor(maxiter: int = 200):
+    """The issue's anchor: XFOIL (inviscid) under SciPy's plain BFGS, NACA 0012 -> XFOIL's Cp of
+    the exact NACA 2412 at 4 deg, 16 CST variables (forward differences of 1e-4: XFOIL's Cp has
+    5 decimals), one XFOIL process an evaluation; and params="auto" with the panel solver on
+    the panel Cp of the same section, side by side."""
+    from scipy.optimize import minimize as scipy_minimize
+
+    from aerolab.airfoil.geometry import shape_error
+
+    true = naca("2412")
+    start = naca("0012")
+    target = TargetCp.from_airfoil(true, 4.0, solver="xfoil")
+    param, x0 = CST.from_airfoil(start, 8)
+    fun = CpMismatch(target, param, solver="xfoil")
+    counter = {"n": 0, "best": np.inf}
+
+    def counted(v):
+        counter["n"] += 1
+        try:
+            f = float(fun(v))
+        except Exception:  # noqa: BLE001 - a design XFOIL cannot solve: a bad point for BFGS
+            return 1.0
+        counter["best"] = min(counter["best"], f)
+        return f
+
+    t0 = time.perf_counter()
+    res = scipy_minimize(counted, x0, method="BFGS", options={"maxiter": maxiter, "eps": 1e-4})
+    wall = time.perf_counter() - t0
+    anchor = ["XFOIL + SciPy BFGS, cst:8", counter["n"], wall, float(np.sqrt(res.fun))]
+    anchor.append(shape_error(param.airfoil(res.x), true))
+    old = os.environ.get("AEROLAB_NUM_THREADS")
+    os.environ["AEROLAB_NUM_THREADS"] = "1"
+    try:
+        ours = design(TargetCp.from_airfoil(true, 4.0), start)
+    finally:
+        if old is None:
+            os.environ.pop("AEROLAB_NUM_THREADS", None)
+        else:
+            os.environ["AEROLAB_NUM_THREADS"] = old
+    mine = ["panel + auto (PARQNM, then LM)", ours.evaluations, ours.wall_time, ours.rms_dcp]
+    mine.append(shape_error(ours.airfoil, true))
+    return [anchor, mine]
+
+
+ANCHOR_HEADERS = ["run", "evaluations", "wall time [s]", "rms dCp", "shape error [c]"]
+
+
+def auto_section(t0: float, flag: str) -> str:
+    load = os.getloadavg()[0]
+    rows = realizable_targets()
+    r_table = table(AUTO_HEADERS, rows)
+    print(r_table)
+    anchor = xfoil_bfgs_anchor() if xfoil.available() else []
+    a_table = table(ANCHOR_HEADERS, anchor) if anchor else "(xfoil not installed)\n"
+    print(a_table)
+    worst = max(r[2] for r in rows), max(r[3] for r in rows), max(r[4] for r in rows)
+    slowest = max(r[6] for r in rows)
+    met = worst[0] <= 2e-3 and worst[1] <= 2e-3 and worst[2] <= 3000 and slowest <= 20
+    ratio = ""
+    if anchor:
+        ratio = (
+            f"params=auto against the anchor: {anchor[1][1] / anchor[0][1]:.2f} of its "
+            f"evaluations and {anchor[1][2] / anchor[0][2]:.2f} of its wall time, at rms "
+            f"{anchor[1][3]:.2g} against {anchor[0][3]:.2g}.\n"
+        )
+    return (
+        "## Airfoil: any realizable target with params=auto\n\n"
+        f"`benchmarks/bench_airfoil.py{' ' + flag if flag else ''}` on {machine()}, "
+        f"{time.perf_counter() - t0:.0f} s, load average {load:.1f} at the start and "
+        f"{os.getloadavg()[0]:.1f} at the end (a shared, noisy machine: one run each). "
+        "NACA 0012 to the panel Cp of each section (on its `repanel(160)` nodes, the rule of "
+        "the designs), `design()`'s defaults (params auto, PARQNM for the CST stage, 3000 "
+        "evaluations at most), the panel solver on one thread (`AEROLAB_NUM_THREADS=1`).\n\n"
+        + r_table
+        + f"\nGoals: rms dCp <= 2e-3, shape error <= 2e-3 chord, <= 3000 evaluations and "
+        f"<= 20 s on one core: worst rms {worst[0]:.2g}, worst shape error {worst[1]:.2g}, "
+        f"most evaluations {worst[2]}, slowest {slowest:.1f} s "
+        f"(**{'met' if met else 'not met'}**).\n\n"
+        "### The anchor: XFOIL under SciPy's BFGS, in the same run\n\n"
+        "NACA 0012 to the exact NACA 2412 at 4 deg. The anchor: XFOIL 6.99 inviscid as the "
+        "solver (its own Cp of NACA 2412 as the target), 16 CST variables, "
+        "`scipy.optimize.minimize(method='BFGS', eps=1e-4)` (forward differences above XFOIL's "
+        "5 decimals), one XFOIL process per evaluation. Ours: the panel solver, params auto. "
+        "The issue quotes 3523 evaluations, 29 s, rms 2.5e-3 for the anchor.\n\n"
+        + a_table
+        + "\n"
+        + ratio
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, shorter latency")
@@ -401,9 +567,18 @@ def main() -> None:
     parser.add_argument(
         "--study-only", action="store_true", help="only the study's measured and modelled columns"
     )
+    parser.add_argument(
+        "--auto-only",
+        action="store_true",
+        help="only the realizable targets of params=auto and the XFOIL+BFGS anchor",
+    )
     args = parser.parse_args()
     if args.study_only:
         _study_section(time.perf_counter(), "--study-only")
+        return
+    if args.auto_only:
+        write_section("airfoil-auto", auto_section(time.perf_counter(), "--auto-only"))
+        print("wrote the airfoil-auto section of docs/benchmarks.md")
         return
     if not xfoil.available():
         sys.exit("xfoil is not installed: run ./install.sh")
@@ -460,6 +635,9 @@ def main() -> None:
     write_section("airfoil", md)
     print(f"wrote the airfoil section of docs/benchmarks.md ({total:.0f} s)")
     _study_section(time.perf_counter(), "--quick" if args.quick else "")
+    write_section(
+        "airfoil-auto", auto_section(time.perf_counter(), "--quick" if args.quick else "")
+    )
 
 
 def _study_section(t0: float, flag: str) -> None:
