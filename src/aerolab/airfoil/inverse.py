@@ -1385,6 +1385,10 @@ def design(
             te_gap=te_gap,
             weights=weights,
             constraints=constraints,
+            re=re,
+            ncrit=ncrit,
+            xfoil_timeout=xfoil_timeout,
+            xfoil_panels=xfoil_panels,
         )
     t0 = time.perf_counter()
     points = tuple(target) if isinstance(target, list | tuple) else (target,)

@@ -28,6 +28,7 @@ from aerolab.airfoil.geometry import Airfoil, shape_error
 from aerolab.airfoil.inverse import (
     Constraints,
     CpMismatch,
+    DesignFailures,
     DesignResult,
     TargetCp,
     design,
@@ -247,6 +248,7 @@ def refine(
     rms_goal: float | None = None,
     fd_step: float | None = None,
     nit0: int = 0,
+    xfoil: dict[str, Any] | None = None,
 ) -> Refined:
     """Stages of normal modes (`NormalModes`) on ``base``, each solved by Levenberg-Marquardt.
 
@@ -280,6 +282,9 @@ def refine(
         solver, 1e-4 with XFOIL (5 decimals of Cp).
     nit0 : int
         Iteration number before the first stage (for the records).
+    xfoil : dict, optional
+        XFOIL settings of `CpMismatch` (``re``, ``ncrit``, ``xfoil_timeout``,
+        ``xfoil_panels``).
 
     Returns
     -------
@@ -312,6 +317,7 @@ def refine(
                 min_thickness=min_thickness,
                 weights=None if weights is None else tuple(weights),
                 constraints=constraints,
+                **(xfoil or {}),
             )
             path = None if journal is None else f"{journal}.nm{k + 1}"
             problem = {"stage": k + 1, "modes": m, "step": step}
@@ -395,6 +401,10 @@ def design_auto(
     te_gap: float | None = None,
     weights: Sequence[float] | None = None,
     constraints: Constraints | None = None,
+    re: float | None = None,
+    ncrit: float = 9.0,
+    xfoil_timeout: float = 30.0,
+    xfoil_panels: int = 0,
 ) -> DesignResult:
     """``design(params="auto")``: a CST-8 stage, then normal-mode refinement (`refine`).
 
@@ -411,6 +421,12 @@ def design_auto(
     maxfev = int(opts.pop("maxfev", AUTO_MAXFEV))
     if maxfev < 1:
         raise InputError(f"maxfev must be at least 1, got {maxfev}")
+    xf = {
+        "re": re,
+        "ncrit": ncrit,
+        "xfoil_timeout": xfoil_timeout,
+        "xfoil_panels": xfoil_panels,
+    }
     with executors.resolved(executor) as pool:
         first = design(
             target,
@@ -432,6 +448,7 @@ def design_auto(
             te_gap=te_gap,
             weights=weights,
             constraints=constraints,
+            **xf,
         )
         left = maxfev - first.evaluations
         if (rms_goal is not None and first.rms_dcp <= rms_goal) or left < 10:
@@ -450,6 +467,7 @@ def design_auto(
             maxfev=left,
             rms_goal=rms_goal,
             nit0=int(first.result.nit),
+            xfoil=xf,
         )
     fun = CpMismatch(
         first.targets,
@@ -459,8 +477,12 @@ def design_auto(
         min_thickness=min_thickness,
         weights=None if weights is None else tuple(weights),
         constraints=constraints,
+        **xf,
     )
-    solved = fun.solve(ref.v[None])
+    try:
+        solved = fun.solve(ref.v[None])
+    except DesignFailures as exc:  # XFOIL failed on the design now (it solved in the run)
+        solved = exc.values
     cu, cl = fun.station_cp(solved)
     rms = float(np.sqrt(np.sum(fun.residuals_of(cu, cl) ** 2)))
     evaluations = first.evaluations + ref.nfev
@@ -512,6 +534,8 @@ def design_auto(
         points=fun.points_of(solved, cu, cl),
         constraints=fun.constraint_rows(solved),
         max_shape_error=None if shape is None else shape_error(designed, shape),
+        re=first.re,
+        ncrit=first.ncrit,
     )
 
 
