@@ -415,3 +415,19 @@ def test_objective_residuals_square_to_the_objective(fit, targets):
     assert R.shape == (3, 360 + 61 + 4 * 3 + 2)
     np.testing.assert_allclose(np.sum(R**2, axis=1), fun(V), rtol=1e-12)
     assert np.all(fun(V) > fun.mismatch(V))  # every bound and the floor act on these
+
+
+def test_auto_matches_an_exact_section_at_three_angles_and_keeps_a_bound():
+    """The default parameterization (``auto``: CST-8, then normal modes by Levenberg-Marquardt)
+    on the real NACA 4412 at 0, 4 and 8 degrees, from NACA 0012: the issue's bars at every
+    point."""
+    goals = [TargetCp.from_airfoil(naca("4412"), a) for a in ALPHAS]
+    run = design(goals, naca("0012"))
+    assert run.params == "auto" and run.evaluations <= 3000
+    for p in run.points:
+        assert p.rms_dcp <= 2e-3, p.alpha_deg
+    assert run.max_shape_error <= 2e-3
+    bounded = design(goals, naca("0012"), constraints=Constraints(cl_max=[None, 0.8, None]))
+    [row] = bounded.constraints
+    assert row["satisfied"] and row["value"] == pytest.approx(0.8, abs=1e-3)
+    assert bounded.points[1].cl == row["value"] < run.points[1].cl - 0.1
