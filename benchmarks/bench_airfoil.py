@@ -507,6 +507,7 @@ def xfoil_bfgs_anchor(maxiter: int = 200):
             os.environ["AEROLAB_NUM_THREADS"] = old
     mine = ["panel + auto (PARQNM, then LM)", ours.evaluations, ours.wall_time, ours.rms_dcp]
     mine.append(shape_error(ours.airfoil, true))
+    mine.append(ours.evaluations_to(anchor[3]))  # evaluations to the anchor's final rms
     return [anchor, mine]
 
 
@@ -519,7 +520,9 @@ def auto_section(t0: float, flag: str) -> str:
     r_table = table(AUTO_HEADERS, rows)
     print(r_table)
     anchor = xfoil_bfgs_anchor() if xfoil.available() else []
-    a_table = table(ANCHOR_HEADERS, anchor) if anchor else "(xfoil not installed)\n"
+    a_table = (
+        table(ANCHOR_HEADERS, [r[:5] for r in anchor]) if anchor else "(xfoil not installed)\n"
+    )
     print(a_table)
     worst = max(r[2] for r in rows), max(r[3] for r in rows), max(r[4] for r in rows)
     slowest = max(r[6] for r in rows)
@@ -529,7 +532,14 @@ def auto_section(t0: float, flag: str) -> str:
         ratio = (
             f"params=auto against the anchor: {anchor[1][1] / anchor[0][1]:.2f} of its "
             f"evaluations and {anchor[1][2] / anchor[0][2]:.2f} of its wall time, at rms "
-            f"{anchor[1][3]:.2g} against {anchor[0][3]:.2g}.\n"
+            f"{anchor[1][3]:.2g} against {anchor[0][3]:.2g}"
+        )
+        hit = anchor[1][5]
+        ratio += (
+            "; auto never reached the anchor's final rms.\n"
+            if hit is None
+            else f"; auto passed the anchor's final rms after {hit} evaluations "
+            f"({hit / anchor[0][1]:.2f} of the anchor's).\n"
         )
     return (
         "## Airfoil: any realizable target with params=auto\n\n"
@@ -549,10 +559,9 @@ def auto_section(t0: float, flag: str) -> str:
         "solver (its own Cp of NACA 2412 as the target), 16 CST variables, "
         "`scipy.optimize.minimize(method='BFGS', eps=1e-4)` (forward differences above XFOIL's "
         "5 decimals), one XFOIL process per evaluation. Ours: the panel solver, params auto. "
-        "The issue quotes 3523 evaluations, 29 s, rms 2.5e-3 for the anchor.\n\n"
-        + a_table
-        + "\n"
-        + ratio
+        "The issue quotes 3523 evaluations, 29 s, rms 2.5e-3 for the anchor; on the exact "
+        "section a CST-8 design, the anchor's included, stops at the CST-8 floor (about "
+        "1e-2).\n\n" + a_table + "\n" + ratio
     )
 
 

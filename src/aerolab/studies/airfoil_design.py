@@ -624,7 +624,8 @@ class StudyResult(Result):
         return [
             f"Warm-up ({what}): {self.warmup_seconds:.2f} s, outside both timed runs.",
             f"Measured on this machine ({os.cpu_count()} cores): the wall time of each run; "
-            f"PARQNM ran {where}, QNMDIF one point at a time in this process. PARQNM took "
+            f"PARQNM ran {where}, QNMDIF one point at a time in this process"
+            f"{_refinement_note(self.runs)}. PARQNM took "
             f"{par.wall_time / seq.wall_time:.2f} of QNMDIF's wall time.",
             f"Modelled, the paper's setting: {self.processors} processors (2n) and a solver of "
             f"{self.solver_seconds:g} s a run; modelled time = rounds x {self.solver_seconds:g} s "
@@ -677,6 +678,16 @@ def rounds(run: DesignResult, sequential: bool, processors: int | None = None) -
     batches = run.result.evaluations.batch_computed
     count = sum(-(-int(c) // processors) for c in batches if c > 0)
     return count + (1 if run.preconditioning_evaluations and run.solver == "panel" else 0)
+
+
+def _refinement_note(runs: dict[str, DesignResult]) -> str:
+    """What the text says of a params="auto" refinement stage (batched in both runs)."""
+    if not any(r.params == "auto" and "+lm" in r.method for r in runs.values()):
+        return ""
+    return (
+        " (its CST stage; the normal-mode refinement of params auto that follows is the same "
+        "batched Levenberg-Marquardt in both runs, in this process for QNMDIF)"
+    )
 
 
 def run(
