@@ -189,3 +189,25 @@ def test_a_target_that_is_not_realizable_ends_with_a_smooth_closest_shape():
     upper = np.sqrt(np.mean((run.cp_upper - tu) ** 2))
     lower = np.sqrt(np.mean((run.cp_lower - tl) ** 2))
     assert lower < 0.02 and upper > 2 * lower
+
+
+def test_auto_resumes_from_its_journals_and_runs_on_a_pool(tmp_path):
+    true = naca("4412", 400)
+    target = TargetCp.from_airfoil(true, 2.0)
+    journal = tmp_path / "j.jsonl"
+    first = design(target, naca("0012"), journal=str(journal), options={"maxfev": 1200})
+    # one journal for the CST stage, one per normal-mode stage
+    assert journal.is_file() and (tmp_path / "j.jsonl.nm1").is_file()
+    again = design(target, naca("0012"), journal=str(journal), options={"maxfev": 1200})
+    assert again.result.evaluations.computed == 0  # every point replayed
+    assert again.rms_dcp == first.rms_dcp and again.evaluations == first.evaluations
+    np.testing.assert_array_equal(again.airfoil.y, first.airfoil.y)
+    # on two worker processes: the batches are chunked over the workers; the Jacobians agree
+    # to rounding, so the path may part from the in-process one, to an answer as good
+    pooled = design(target, naca("0012"), executor=2, options={"maxfev": 1200})
+    assert pooled.rms_dcp <= 2e-3 and shape_error(pooled.airfoil, true) <= 2e-3
+    assert pooled.evaluations <= 1200
+    # a goal stops the refinement early
+    goal = design(target, naca("0012"), rms_goal=2e-3)
+    assert goal.rms_dcp <= 2e-3 and goal.evaluations < first.evaluations
+    assert "rms goal" in goal.message

@@ -18,6 +18,11 @@ thousands of evaluations. The extra batch is counted in the evaluations reported
 
 The design variables are reported by name (`DesignResult.parameters`: ``cst_upper_0`` ...,
 with bounds and units) in the parameterization's own variables, whatever the optimizer worked on.
+
+``params="auto"`` (the default) is staged (`aerolab.airfoil.refine.design_auto`): such a CST-8
+run, then normal-mode stages (`NormalModes`) solved by batched Levenberg-Marquardt, with the
+designs' nodes placed by the rule of the target's (`TargetCp.from_airfoil` panels an airfoil
+with ``repanel(n_panels)``), so that any realizable target is matched.
 """
 
 from __future__ import annotations

@@ -183,11 +183,15 @@ def _stage(
     budget: int,
     step: float,
     nit0: int,
+    goal: float = -1.0,
     max_iter: int = 12,
 ) -> tuple[np.ndarray, np.ndarray, int, list[IterationRecord], bool]:
     """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
     ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
-    `DAMPING` factor); the best candidate is taken if it lowers the objective."""
+    `DAMPING` factor); the best candidate is taken if it lowers the objective. A mode whose
+    difference pair has a failed evaluation (XFOIL) sits out that iteration. The stage ends at
+    an rms of ``goal``, after an iteration that gains less than `STALL`, or when no candidate
+    is lower."""
     v = np.zeros(m)
     r = r0
     used = 0
@@ -200,10 +204,13 @@ def _stage(
         E = step * np.eye(m)
         R, _ = evaluator.evaluate(np.vstack([v + E, v - E]))
         used += 2 * m
-        J = (R[:m] - R[m:]).T / (2.0 * step)
-        if not np.all(np.isfinite(J)):
+        with np.errstate(invalid="ignore"):
+            J = (R[:m] - R[m:]).T / (2.0 * step)
+        ok = np.all(np.isfinite(J), axis=0)
+        if not ok.any():
             stalled = True
             break
+        J = np.where(ok, J, 0.0)
         U, S, Vt = np.linalg.svd(J, full_matrices=False)
         g = U.T @ r
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
@@ -226,7 +233,7 @@ def _stage(
             )
         )
         v, r = C[j], RC[j]
-        if np.sqrt(vals[j]) > (1.0 - STALL) * np.sqrt(old):
+        if np.sqrt(vals[j]) <= goal or np.sqrt(vals[j]) > (1.0 - STALL) * np.sqrt(old):
             break
     return v, r, used, records, stalled
 
@@ -340,7 +347,7 @@ def refine(
                     stats = _merged(stats, ev.stats)
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
-                v, r, n, recs, _ = _stage(ev, m, r, maxfev - used, step, nit0 + len(records))
+                v, r, n, recs, _ = _stage(ev, m, r, maxfev - used, step, nit0 + len(records), goal)
                 stats = _merged(stats, ev.stats)
             used += n
             records.extend(recs)
