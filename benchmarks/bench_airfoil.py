@@ -407,6 +407,8 @@ REALIZABLE = [
     ("NACA 25112 (reflexed)", lambda: naca("25112", 400), 3.0),
     ("NACA 0024", lambda: naca("0024", 400), 2.0),
     ("NACA 4424", lambda: naca("4424", 400), 3.0),
+    ("NACA 23021", lambda: naca("23021", 400), 3.0),
+    ("NACA 0006", lambda: naca("0006", 400), 2.0),
     ("Karman-Trefftz -0.1+0.1i, 10 deg", lambda: _karman_trefftz(-0.1 + 0.1j, 10.0), 3.0),
     ("Karman-Trefftz -0.08+0.05i, 5 deg", lambda: _karman_trefftz(-0.08 + 0.05j, 5.0), 2.0),
 ]

@@ -116,9 +116,10 @@ def _check_realizable(true: Airfoil, alpha_deg: float) -> None:
     assert run.evaluations <= 3000
     # the reported rms is the designed airfoil's own (panel solver on its nodes)
     assert rms_against(target, run.airfoil, run.xs) == pytest.approx(run.rms_dcp, rel=1e-6)
-    # the history is monotone and ends at the reported value
+    # the history is monotone and ends at the reported value (its values include the
+    # penalties, here the nose guard's few 1e-6 chord)
     assert np.all(np.diff(run.history_rms) <= 1e-15)
-    assert run.history_rms[-1] == pytest.approx(run.rms_dcp, rel=1e-6)
+    assert run.history_rms[-1] == pytest.approx(run.rms_dcp, rel=1e-3)
     assert run.history_evaluations[-1] <= run.evaluations
 
 
@@ -134,6 +135,8 @@ def _check_realizable(true: Airfoil, alpha_deg: float) -> None:
         ("25112", 3.0),  # reflexed
         ("0024", 2.0),  # thick
         ("4424", 3.0),  # thick, cambered
+        ("23021", 3.0),  # thick 5-digit: without the nose guard its nose grew 3e-3 forward
+        ("0006", 2.0),  # thin
     ],
 )
 def test_auto_matches_naca_sections(code, alpha_deg):

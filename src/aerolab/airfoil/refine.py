@@ -138,18 +138,36 @@ def panel_nodes(X: np.ndarray, Y: np.ndarray, n_panels: int = 160) -> tuple[np.n
 # ------------------------------------------------------------------------------ staged design
 
 
+#: Weight of the nose guard of `StageResiduals` (as ``sqrt(CpMismatch.penalty)``: a nose 1e-3
+#: chord ahead of the target's is worth a Cp residual of 1e-2).
+NOSE_WEIGHT = 10.0
+
+
 @dataclass(frozen=True, eq=False)
 class StageResiduals:
-    """Residual vectors of a batch of designs, whose sums of squares are the objective values
-    (`CpMismatch.objective_residuals`: Cp residuals, thickness shortfalls, constraint
-    violations). Picklable, for worker processes."""
+    """Residual vectors of a batch of designs: `CpMismatch.objective_residuals` (Cp residuals,
+    thickness shortfalls, constraint violations) and one more, the nose guard,
+    `NOSE_WEIGHT` times how far the design's foremost node lies ahead of ``x_front`` (the
+    target's smallest x): the stations lie in 0 < x < 1, so a nose that grows forward is
+    nearly invisible to the Cp residuals (a thick section's nose wandered 3e-3 chord ahead
+    without it). Sums of squares of a row: the stage's objective. Picklable, for worker
+    processes."""
 
     fun: CpMismatch
+    x_front: float = -np.inf
 
     def __call__(self, V: np.ndarray) -> np.ndarray:
         V = np.asarray(V, dtype=float)
-        out = self.fun.objective_residuals(np.atleast_2d(V))
+        values = self.fun.solve(np.atleast_2d(V))
+        R = self.fun.residuals_of(*self.fun.station_cp(values))
+        ahead = np.maximum(self.x_front - values.X.min(axis=1), 0.0)
+        out = np.hstack([R, self.fun.penalty_residuals(values), NOSE_WEIGHT * ahead[:, None]])
         return out[0] if V.ndim == 1 else out
+
+
+def target_front(targets: Sequence[TargetCp]) -> float:
+    """The smallest x of the targets' Cp (the nose of a target airfoil on its nodes)."""
+    return float(min(min(t.x_upper.min(), t.x_lower.min()) for t in targets))
 
 
 #: Normal modes of the refinement stages after the CST stage; the last one repeats while a
@@ -310,6 +328,8 @@ def refine(
     stats = EvaluationStats()
     modes: NormalModes | None = None
     v = np.zeros(0)
+    targets = tuple(target) if isinstance(target, list | tuple) else (target,)
+    front = target_front(targets) - 1e-5  # within 1e-5 chord: no guard
     with executors.resolved(executor) as pool:
         for k in itertools.count():
             m = int(schedule[min(k, len(schedule) - 1)])
@@ -329,7 +349,7 @@ def refine(
             path = None if journal is None else f"{journal}.nm{k + 1}"
             problem = {"stage": k + 1, "modes": m, "step": step}
             with Evaluator(
-                StageResiduals(fun),
+                StageResiduals(fun, front),
                 m,
                 executor=pool,
                 vectorized=True,
