@@ -280,3 +280,47 @@ def test_evaluator_keeps_the_good_points_of_a_partly_failed_batch(executor):
     assert errors == [None, "negative x0 -1", None, "negative x0 -2", None]
     assert stats.computed == 5 and stats.failed == 2  # no point evaluated twice
     assert sorted(stats.errors) == ["negative x0 -1", "negative x0 -2"]
+
+
+def test_refinement_jacobian_steps_around_failed_points():
+    from aerolab.airfoil.refine import _jacobian
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((7, 4))
+    r = rng.standard_normal(7)
+    h = 1e-3
+    plus = np.array([r + h * A[:, i] + 0.5 * h**2 for i in range(4)])  # a curvature term
+    minus = np.array([r - h * A[:, i] + 0.5 * h**2 for i in range(4)])
+    plus[1] = np.inf  # mode 1: only the minus point solved
+    minus[2] = np.inf  # mode 2: only the plus point
+    plus[3] = minus[3] = np.inf  # mode 3: neither
+    J = _jacobian(plus, minus, r, h)
+    np.testing.assert_allclose(J[:, 0], A[:, 0], atol=1e-12)  # central: exact here
+    np.testing.assert_allclose(J[:, 1], A[:, 1], atol=1e-3)  # one-sided, O(h)
+    np.testing.assert_allclose(J[:, 2], A[:, 2], atol=1e-3)
+    assert np.all(J[:, 3] == 0.0)  # held this iteration
+    assert _jacobian(plus[3:], minus[3:], r, h) is None
+
+
+def test_auto_viscous_design_matches_the_exact_naca2412():
+    from aerolab.airfoil.geometry import shape_error
+    from aerolab.airfoil.inverse import TargetCp, design
+
+    shape = naca("2412", 160)  # the exact section: no CST-8 shape matches it
+    alpha = 2.0
+    target = TargetCp.from_airfoil(shape, alpha, solver="xfoil", re=RE, xfoil_panels=PANELS)
+    run = design(
+        target,
+        naca("0012", 160),
+        "auto",
+        solver="xfoil",
+        re=RE,
+        xfoil_panels=PANELS,
+        n_panels=PANELS,
+        rms_goal=3e-3,
+        options={"maxfev": 1200},
+    )
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured: 2.3e-3 in 430 evaluations
+    assert run.max_shape_error < 2e-3  # measured 2.7e-4
+    assert run.max_shape_error == pytest.approx(shape_error(run.airfoil, shape))
+    assert run.result.evaluations.failed == len(run.result.evaluations.errors)

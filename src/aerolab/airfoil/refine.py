@@ -37,7 +37,7 @@ from aerolab.airfoil.inverse import (
 from aerolab.airfoil.parameterization import NormalModes
 from aerolab.errors import EvaluationError, InputError
 from aerolab.optimize import executors
-from aerolab.optimize.evaluate import Evaluator
+from aerolab.optimize.evaluate import MAX_ERRORS, BatchFailures, Evaluator
 from aerolab.optimize.executors import ExecutorLike
 from aerolab.optimize.result import EvaluationStats, IterationRecord, OptimizeResult
 from aerolab.results import Status
@@ -151,17 +151,23 @@ class StageResiduals:
     target's smallest x): the stations lie in 0 < x < 1, so a nose that grows forward is
     nearly invisible to the Cp residuals (a thick section's nose wandered 3e-3 chord ahead
     without it). Sums of squares of a row: the stage's objective. Picklable, for worker
-    processes."""
+    processes. When XFOIL fails on some designs of a batch, `BatchFailures` with the residuals
+    of the others and XFOIL's reasons (as `CpMismatch.evaluate`)."""
 
     fun: CpMismatch
     x_front: float = -np.inf
 
     def __call__(self, V: np.ndarray) -> np.ndarray:
         V = np.asarray(V, dtype=float)
-        values = self.fun.solve(np.atleast_2d(V))
+        try:
+            values, errors = self.fun.solve(np.atleast_2d(V)), None
+        except DesignFailures as exc:  # XFOIL failed on some designs: NaN rows
+            values, errors = exc.values, exc.errors
         R = self.fun.residuals_of(*self.fun.station_cp(values))
         ahead = np.maximum(self.x_front - values.X.min(axis=1), 0.0)
         out = np.hstack([R, self.fun.penalty_residuals(values), NOSE_WEIGHT * ahead[:, None]])
+        if errors is not None:
+            raise BatchFailures(out, errors)
         return out[0] if V.ndim == 1 else out
 
 
@@ -176,6 +182,11 @@ SCHEDULE = (24, 48, 96)
 #: Relative rms decrease below which an iteration ends its stage, and a stage of the last mode
 #: count ends the refinement.
 STALL = 0.05
+#: Central-difference step of the mode amplitudes with viscous XFOIL (chord units): above the
+#: noise of its boundary-layer convergence (about 1e-4 in Cp). Measured on the exact NACA 2412
+#: at 4 deg, Re 1e6 from NACA 0012: 3e-4 reaches rms 2.5e-3 (1162 evaluations), 1e-4 stalls at
+#: 3.0e-3, 1e-3 at 4.8e-3.
+VISCOUS_FD_STEP = 3e-4
 #: Damping factors of the Levenberg-Marquardt candidates, relative to the largest singular value.
 DAMPING = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 
@@ -194,6 +205,23 @@ class Refined:
     evaluations: EvaluationStats = EvaluationStats()
 
 
+def _jacobian(plus: np.ndarray, minus: np.ndarray, r: np.ndarray, step: float) -> np.ndarray | None:
+    """The residual Jacobian ``(len(r), m)`` from the ``m`` plus and minus steps: central
+    differences, one-sided ones (against the centre ``r``) for a mode whose other point failed
+    (a viscous XFOIL point does not always converge), a zero column (the mode held this
+    iteration) where both failed; None when every point failed."""
+    ok_p = np.all(np.isfinite(plus), axis=1)
+    ok_m = np.all(np.isfinite(minus), axis=1)
+    if not np.any(ok_p | ok_m):
+        return None
+    J = np.zeros((r.size, plus.shape[0]))
+    both, fwd, bwd = ok_p & ok_m, ok_p & ~ok_m, ~ok_p & ok_m
+    J[:, both] = (plus[both] - minus[both]).T / (2.0 * step)
+    J[:, fwd] = (plus[fwd] - r).T / step
+    J[:, bwd] = (r - minus[bwd]).T / step
+    return J
+
+
 def _stage(
     evaluator: Evaluator,
     m: int,
@@ -207,7 +235,8 @@ def _stage(
     """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
     ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
     `DAMPING` factor); the best candidate is taken if it lowers the objective. A mode whose
-    difference pair has a failed evaluation (XFOIL) sits out that iteration. The stage ends at
+    difference pair has one failed evaluation (XFOIL) takes the one-sided difference, one
+    with both failed sits out that iteration (`_jacobian`). The stage ends at
     an rms of ``goal``, after an iteration that gains less than `STALL`, or when no candidate
     is lower."""
     v = np.zeros(m)
@@ -222,13 +251,10 @@ def _stage(
         E = step * np.eye(m)
         R, _ = evaluator.evaluate(np.vstack([v + E, v - E]))
         used += 2 * m
-        with np.errstate(invalid="ignore"):
-            J = (R[:m] - R[m:]).T / (2.0 * step)
-        ok = np.all(np.isfinite(J), axis=0)
-        if not ok.any():
+        J = _jacobian(R[:m], R[m:], r, step)
+        if J is None:
             stalled = True
             break
-        J = np.where(ok, J, 0.0)
         U, S, Vt = np.linalg.svd(J, full_matrices=False)
         g = U.T @ r
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
@@ -304,7 +330,7 @@ def refine(
     rms_goal : float, optional
     fd_step : float, optional
         Central-difference step of the mode amplitudes (chord units): 1e-6 with the panel
-        solver, 1e-4 with XFOIL (5 decimals of Cp).
+        solver, 1e-4 with XFOIL (5 decimals of Cp), `VISCOUS_FD_STEP` with viscous XFOIL.
     nit0 : int
         Iteration number before the first stage (for the records).
     xfoil : dict, optional
@@ -317,7 +343,10 @@ def refine(
     """
     if not schedule or any(int(m) < 2 for m in schedule):
         raise InputError(f"refinement schedule needs mode counts of at least 2, got {schedule}")
-    step = float(fd_step if fd_step is not None else (1e-4 if solver == "xfoil" else 1e-6))
+    if fd_step is None:
+        viscous = solver == "xfoil" and (xfoil or {}).get("re") is not None
+        fd_step = VISCOUS_FD_STEP if viscous else (1e-4 if solver == "xfoil" else 1e-6)
+    step = float(fd_step)
     goal = -1.0 if rms_goal is None else float(rms_goal)
     used = 0
     records: list[IterationRecord] = []
@@ -399,6 +428,7 @@ def _merged(a: EvaluationStats, b: EvaluationStats) -> EvaluationStats:
         **counts,
         batch_wall_times=a.batch_wall_times + b.batch_wall_times,
         batch_computed=a.batch_computed + b.batch_computed,
+        errors=(a.errors + b.errors)[:MAX_ERRORS],
     )
 
 

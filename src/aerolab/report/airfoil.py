@@ -267,10 +267,10 @@ def design_text(run: DesignResult) -> str:
     if run.max_shape_error is not None:
         lines.append(f"shape error against the target airfoil: {run.max_shape_error:.2e} chord")
     if run.result.evaluations.failed:
-        top = run.failures()[0]
+        rows = run.failures()
+        often = f"; most often ({rows[0]['count']}x): {rows[0]['error']}" if rows else ""
         lines.append(
-            f"{run.result.evaluations.failed} evaluations failed (flagged, the run went on); "
-            f"most often ({top['count']}x): {top['error']}"
+            f"{run.result.evaluations.failed} evaluations failed (flagged, the run went on){often}"
         )
     for c in run.constraints:
         at = "" if c["alpha_deg"] is None else f" at alpha {c['alpha_deg']:g}"

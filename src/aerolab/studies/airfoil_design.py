@@ -144,8 +144,12 @@ def _failed_note(run: DesignResult) -> str:
     failed = int(run.result.evaluations.failed)
     if not failed:
         return ""
-    top = run.failures()[0]
-    return f" {failed} evaluations failed (most often, {top['count']} times: {top['error']})."
+    rows = run.failures()
+    if not rows:
+        return f" {failed} evaluations failed."
+    return (
+        f" {failed} evaluations failed (most often, {rows[0]['count']} times: {rows[0]['error']})."
+    )
 
 
 def _is_file(name: str | Path | None) -> bool:
