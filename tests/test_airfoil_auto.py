@@ -77,6 +77,10 @@ def test_normal_modes_move_along_the_normals_and_keep_the_trailing_edge():
     i = int(np.argmax(move))
     assert i < Xf.shape[1] // 2 and Yf[1][i] > Yf[0][i] and Xf[0][i] > 0.05
     assert p.airfoil(v).te_gap == pytest.approx(base.te_gap, rel=1e-9)
+    # a least-squares fit along the normals: a shape nearby is reached, the base itself is 0
+    q = NormalModes(naca("0012"), 24)
+    assert np.max(np.abs(q.fit(naca("0012", 300)))) < 1e-5
+    assert shape_error(q.airfoil(q.fit(naca("2412", 300))), naca("2412", 300)) < 2e-4
     for bad in ("nm:1", "nm:x", "nm:500"):
         with pytest.raises(InputError, match="nm"):
             parse_spec(bad, base)
@@ -164,34 +168,48 @@ def test_auto_matches_a_coordinate_file(tmp_path):
     assert run.rms_dcp <= 2e-3 and shape_error(run.airfoil, true) <= 2e-3
 
 
-def _curvature_sign_changes(x: np.ndarray, y: np.ndarray) -> int:
+def _curvature_sign_changes(x: np.ndarray, y: np.ndarray, level: float = 0.3) -> int:
+    """Sign changes of y'' between 5 and 95 % chord, where |y''| is above ``level`` (a flat
+    stretch's curvature, near zero, changes sign from rounding alone)."""
     d2 = np.gradient(np.gradient(y, x), x)
-    keep = (x > 0.05) & (x < 0.95)
-    return int(np.sum(np.diff(np.sign(d2[keep])) != 0))
+    d2 = d2[(x > 0.05) & (x < 0.95)]
+    d2 = d2[np.abs(d2) > level]
+    return int(np.sum(np.diff(np.sign(d2)) != 0))
 
 
-def test_a_target_that_is_not_realizable_ends_with_a_smooth_closest_shape():
-    # NACA 2412's Cp with its upper rooftop flattened from 10 to 50 % chord at the 10 % value,
-    # then a jump back to the original recovery: a Cp step no attached inviscid flow has
+def _edited_2412(edit: str) -> TargetCp:
+    """NACA 2412's Cp at 4 deg as a designer edits it (upper surface only)."""
     true = TargetCp.from_airfoil(naca("2412"), 4.0)
     xu, cu = true.x_upper, true.cp_upper.copy()
-    band = (xu >= 0.1) & (xu <= 0.5)
-    cu[band] = np.interp(0.1, xu, cu)
-    target = TargetCp(xu, cu, true.x_lower, true.cp_lower, 4.0, name="flat rooftop")
+    if edit == "flat rooftop":
+        # held at its 10 % value from 10 to 50 % chord, then a jump back to the recovery: a Cp
+        # step that no attached inviscid flow has
+        band = (xu >= 0.1) & (xu <= 0.5)
+        cu[band] = np.interp(0.1, xu, cu)
+    else:
+        # the recovery moved aft: what lay at 30 % chord now lies at 50 %
+        cu = np.interp(np.interp(xu, [0.0, 0.1, 0.5, 1.0], [0.0, 0.1, 0.3, 1.0]), xu, cu)
+    return TargetCp(xu, cu, true.x_lower, true.cp_lower, 4.0, name=edit)
+
+
+@pytest.mark.parametrize("edit", ["flat rooftop", "recovery moved"])
+def test_a_target_that_is_not_realizable_ends_with_a_smooth_closest_shape(edit):
+    target = _edited_2412(edit)
     run = design(target, naca("0012"))
     assert run.status.name in ("SUCCESS", "LIMIT") and run.evaluations <= 3000
     assert np.isfinite(run.rms_dcp) and run.rms_dcp < 0.15 * run.rms_dcp_start
-    assert run.rms_dcp > 5e-3  # the step is not met: the closest shape, not a blow-up
+    assert run.rms_dcp > 5e-3  # the edit is not met: the closest shape, not a blow-up
     a = run.airfoil
     xs = np.linspace(0.01, 0.99, 400)
-    assert a.thickness(xs).min() > 5e-3 and a.max_thickness < 0.2
+    assert a.thickness(xs).min() > 5e-3 and 0.1 < a.max_thickness < 0.2
     for surface in (a.upper(), a.lower()):
         assert _curvature_sign_changes(*surface) <= 2  # no wiggles
-    # the mismatch lies on the upper surface, where the target was edited
-    tu, tl = target.at(run.xs)
-    upper = np.sqrt(np.mean((run.cp_upper - tu) ** 2))
-    lower = np.sqrt(np.mean((run.cp_lower - tl) ** 2))
-    assert lower < 0.02 and upper > 2 * lower
+    if edit == "flat rooftop":
+        # the mismatch lies on the upper surface, where the target was edited
+        tu, tl = target.at(run.xs)
+        upper = np.sqrt(np.mean((run.cp_upper - tu) ** 2))
+        lower = np.sqrt(np.mean((run.cp_lower - tl) ** 2))
+        assert lower < 0.02 and upper > 2 * lower
 
 
 def test_auto_resumes_from_its_journals_and_runs_on_a_pool(tmp_path):
