@@ -1326,7 +1326,10 @@ def design(
         more XFOIL start, which cost more than the load balance gained (measured on 2 workers:
         2 or 4 chunks per worker 5-15 % slower than 1).
     n_panels : int
-        Panels of the design contours.
+        Panels of the design contours. A target from `TargetCp.from_airfoil` should be paneled
+        with the same count (its ``n_panels``, 160 by default; the command line passes
+        ``--panels`` to both): NACA 2412 on 120 or 320 panels differs from its Cp on 160 by
+        rms 1.6e-3 and 5.8e-4, a floor of the design.
     min_thickness : float or ndarray
         Thickness floor of the penalty (see `CpMismatch`; 0: thickness kept positive).
     closed_te : bool
