@@ -320,7 +320,7 @@ def test_auto_viscous_design_matches_the_exact_naca2412():
         rms_goal=3e-3,
         options={"maxfev": 1200},
     )
-    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured: 2.3e-3 in 430 evaluations
-    assert run.max_shape_error < 2e-3  # measured 2.7e-4
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.3e-3 to 2.8e-3
+    assert run.max_shape_error < 2e-3  # measured 2.7e-4 to 4.1e-4
     assert run.max_shape_error == pytest.approx(shape_error(run.airfoil, shape))
     assert run.result.evaluations.failed == len(run.result.evaluations.errors)
