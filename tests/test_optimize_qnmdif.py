@@ -228,7 +228,7 @@ def test_qnmdif_designs_an_airfoil_with_either_line_search():
     start = naca("0012")
     param, _ = CST.from_airfoil(start, 8)
     fit = param.airfoil(param.fit(naca("2412")), "NACA 2412 (CST-8 fit)")
-    target = TargetCp.from_airfoil(fit, 4.0)
+    target = TargetCp.from_airfoil(fit, 4.0, n_panels=None)  # CST nodes, as the designs
     for line_search in ("parabolic", "backtracking"):
         run = design(target, start, "cst:8", "qnmdif", options={"line_search": line_search})
         assert run.success, run.message
