@@ -78,16 +78,16 @@ def test_several_angles_are_one_batched_solve_and_the_mean_of_the_points(fit, ta
     assert fun.residuals(V).shape == (3, 3 * 2 * 60)
     # the whole batch at every angle is one call of the batched solver (one factorization
     # per contour, every angle a combination of the 0 and 90 degree unit solutions)
-    import aerolab.airfoil.inverse as inverse
+    import aerolab.airfoil.mismatch as mismatch
 
     calls = []
-    real = inverse.solve_arrays
+    real = mismatch.solve_arrays
 
     def counting(X, Y, alpha_deg, *args, **kwargs):
         calls.append((np.shape(X), np.size(alpha_deg)))
         return real(X, Y, alpha_deg, *args, **kwargs)
 
-    monkeypatch.setattr(inverse, "solve_arrays", counting)
+    monkeypatch.setattr(mismatch, "solve_arrays", counting)
     fun(V)
     assert calls == [((3, 161), 3)]
     # a one-element list is the single-point problem itself

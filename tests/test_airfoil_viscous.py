@@ -144,7 +144,7 @@ def cst8():
 
 def test_viscous_design_reaches_a_realizable_viscous_target(cst8):
     from aerolab.airfoil.geometry import shape_error
-    from aerolab.airfoil.inverse import TargetCp, _interp, design, split_surfaces
+    from aerolab.airfoil.inverse import TargetCp, design, interp_sorted, split_surfaces
 
     start, _, _, shape = cst8
     target = TargetCp.from_airfoil(shape, ALPHA, solver="xfoil", re=RE, xfoil_panels=PANELS)
@@ -166,7 +166,7 @@ def test_viscous_design_reaches_a_realizable_viscous_target(cst8):
     assert got.success and ref.success
     (xu, cu), (xl, cl) = split_surfaces(got.x, got.cp[0])
     tu, tl = target.at(run.xs)
-    du, dl = _interp(run.xs, xu, cu) - tu, _interp(run.xs, xl, cl) - tl
+    du, dl = interp_sorted(run.xs, xu, cu) - tu, interp_sorted(run.xs, xl, cl) - tl
     rms = float(np.sqrt(0.5 * (np.mean(du**2) + np.mean(dl**2))))
     assert rms == pytest.approx(run.rms_dcp, rel=0.02)
     assert got.cl[0] == pytest.approx(ref.cl[0], abs=0.01)  # start: CL 0.44 against 0.69
