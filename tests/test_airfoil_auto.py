@@ -232,3 +232,25 @@ def test_auto_resumes_from_its_journals_and_runs_on_a_pool(tmp_path):
     goal = design(target, naca("0012"), rms_goal=2e-3)
     assert goal.rms_dcp <= 2e-3 and goal.evaluations < first.evaluations
     assert "rms goal" in goal.message
+
+
+def test_the_serial_baseline_refines_one_point_at_a_time_on_the_same_path():
+    from aerolab.airfoil.refine import refine
+
+    true = naca("2412", 400)
+    target = TargetCp.from_airfoil(true, 4.0)
+    base = design(target, naca("0012"), "cst:8", options={"maxfev": 200})
+    kw = {"schedule": (24,), "maxfev": 300}
+    batched = refine(target, base.airfoil, **kw)
+    serial = refine(target, base.airfoil, sequential=True, **kw)
+    # the same points, so the same answer (to the rounding of a batched against a one-contour
+    # solve, amplified by the 1e-6 difference step); each point its own solver run
+    assert serial.nfev == batched.nfev
+    scale = np.max(np.abs(batched.v))
+    np.testing.assert_allclose(serial.v, batched.v, rtol=0, atol=1e-2 * scale)
+    assert serial.fun == pytest.approx(batched.fun, rel=1e-3)
+    assert set(serial.evaluations.batch_computed) == {1}
+    assert max(batched.evaluations.batch_computed) == 48
+    # and design() gives QNMDIF's refinement the serial way
+    run = design(target, naca("0012"), method="qnmdif", options={"maxfev": 400})
+    assert set(run.result.evaluations.batch_computed) == {1}

@@ -231,6 +231,7 @@ def _stage(
     nit0: int,
     goal: float = -1.0,
     max_iter: int = 12,
+    sequential: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, int, list[IterationRecord], bool]:
     """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
     ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
@@ -238,7 +239,14 @@ def _stage(
     difference pair has one failed evaluation (XFOIL) takes the one-sided difference, one
     with both failed sits out that iteration (`_jacobian`). The stage ends at
     an rms of ``goal``, after an iteration that gains less than `STALL`, or when no candidate
-    is lower."""
+    is lower. ``sequential`` asks for one point at a time (the serial baseline's way: the same
+    points, each its own solver run)."""
+
+    def evaluate(X: np.ndarray) -> np.ndarray:
+        if not sequential:
+            return evaluator.evaluate(X)[0]
+        return np.vstack([evaluator.evaluate(x[None])[0] for x in X])
+
     v = np.zeros(m)
     r = r0
     used = 0
@@ -249,7 +257,7 @@ def _stage(
             break
         t0 = time.perf_counter()
         E = step * np.eye(m)
-        R, _ = evaluator.evaluate(np.vstack([v + E, v - E]))
+        R = evaluate(np.vstack([v + E, v - E]))
         used += 2 * m
         J = _jacobian(R[:m], R[m:], r, step)
         if J is None:
@@ -258,7 +266,7 @@ def _stage(
         U, S, Vt = np.linalg.svd(J, full_matrices=False)
         g = U.T @ r
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
-        RC, _ = evaluator.evaluate(C)
+        RC = evaluate(C)
         used += len(DAMPING)
         vals = np.where(np.all(np.isfinite(RC), axis=1), np.sum(RC**2, axis=1), np.inf)
         j = int(np.argmin(vals))
@@ -300,6 +308,7 @@ def refine(
     fd_step: float | None = None,
     nit0: int = 0,
     xfoil: dict[str, Any] | None = None,
+    sequential: bool = False,
 ) -> Refined:
     """Stages of normal modes (`NormalModes`) on ``base``, each solved by Levenberg-Marquardt.
 
@@ -336,6 +345,9 @@ def refine(
     xfoil : dict, optional
         XFOIL settings of `CpMismatch` (``re``, ``ncrit``, ``xfoil_timeout``,
         ``xfoil_panels``).
+    sequential : bool
+        Ask for one point at a time instead of each iteration's two batches (the same points
+        and answers; each point its own solver run, as in the serial QNMDIF baseline).
 
     Returns
     -------
@@ -396,7 +408,9 @@ def refine(
                     stats = _merged(stats, ev.stats)
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
-                v, r, n, recs, _ = _stage(ev, m, r, maxfev - used, step, nit0 + len(records), goal)
+                v, r, n, recs, _ = _stage(
+                    ev, m, r, maxfev - used, step, nit0 + len(records), goal, sequential=sequential
+                )
                 stats = _merged(stats, ev.stats)
             used += n
             records.extend(recs)
@@ -469,7 +483,8 @@ def design_auto(
     at most `CST_EVALUATIONS`) finds the gross shape; `refine` then moves the contour along
     its normals in stages of 24, 48 and 96 smooth modes. ``options["maxfev"]`` (default
     `AUTO_MAXFEV`) bounds both stages together; the other options go to the CST stage. The
-    other arguments are those of `aerolab.airfoil.inverse.design`. The result's
+    other arguments are those of `aerolab.airfoil.inverse.design`. With ``method="qnmdif"``
+    (the serial baseline) the refinement, too, asks for one point at a time. The result's
     ``parameters`` are the last stage's mode amplitudes (``nm_0`` ...; their start values 0,
     that stage's base).
     """
@@ -525,6 +540,7 @@ def design_auto(
             rms_goal=rms_goal,
             nit0=int(first.result.nit),
             xfoil=xf,
+            sequential=str(method).lower() == "qnmdif",
         )
     fun = CpMismatch(
         first.targets,

@@ -685,12 +685,13 @@ def rounds(run: DesignResult, sequential: bool, processors: int | None = None) -
 
 
 def _refinement_note(runs: dict[str, DesignResult]) -> str:
-    """What the text says of a params="auto" refinement stage (batched in both runs)."""
+    """What the text says of a params="auto" refinement stage."""
     if not any(r.params == "auto" and "+lm" in r.method for r in runs.values()):
         return ""
     return (
         " (its CST stage; the normal-mode refinement of params auto that follows is the same "
-        "batched Levenberg-Marquardt in both runs, in this process for QNMDIF)"
+        "Levenberg-Marquardt in both runs, its points asked for in batches by PARQNM and one "
+        "at a time by QNMDIF)"
     )
 
 
