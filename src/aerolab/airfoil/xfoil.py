@@ -442,6 +442,12 @@ def _watch(
     proc.wait()
     for t in threads:
         t.join(timeout=5.0)
+    for pipe in (proc.stdin, proc.stdout):  # both threads are done with them
+        if pipe is not None:
+            try:
+                pipe.close()
+            except OSError:
+                pass
     with lock:
         return _Watched(list(pieces), "".join(current), None if killed else proc.returncode, killed)
 
