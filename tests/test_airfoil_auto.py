@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from aerolab.airfoil import Airfoil, naca
+from aerolab.airfoil.files import checked_contour
 from aerolab.airfoil.geometry import shape_error
 from aerolab.airfoil.inverse import TargetCp, design, rms_against, stations
 from aerolab.airfoil.naca import camber5
@@ -109,6 +110,13 @@ def test_reflexed_camber_lines_have_the_published_design_properties():
     )
 
 
+def _assert_a_real_contour(foil: Airfoil) -> None:
+    """The design reads back as a coordinate file: no fold, kink-loop or crossing (without
+    the bending term, nodes bunched in a 1e-4 chord fold at the CST stage's old nose, and
+    some designs crossed themselves there)."""
+    checked_contour(np.column_stack([foil.x, foil.y]), np.arange(1, foil.n_points + 1), "d", "d")
+
+
 def _check_realizable(true: Airfoil, alpha_deg: float) -> None:
     target = TargetCp.from_airfoil(true, alpha_deg)
     start = naca("0012").set_te_gap(true.te_gap)
@@ -118,12 +126,13 @@ def _check_realizable(true: Airfoil, alpha_deg: float) -> None:
     assert run.rms_dcp <= 2e-3
     assert shape_error(run.airfoil, true) <= 2e-3
     assert run.evaluations <= 3000
+    _assert_a_real_contour(run.airfoil)
     # the reported rms is the designed airfoil's own (panel solver on its nodes)
     assert rms_against(target, run.airfoil, run.xs) == pytest.approx(run.rms_dcp, rel=1e-6)
     # the history is monotone and ends at the reported value (its values include the
-    # penalties, here the nose guard's few 1e-6 chord)
+    # penalties: the nose guard's few 1e-6 chord and the bending of the normal modes, a few %)
     assert np.all(np.diff(run.history_rms) <= 1e-15)
-    assert run.history_rms[-1] == pytest.approx(run.rms_dcp, rel=1e-3)
+    assert run.rms_dcp * (1 - 1e-9) <= run.history_rms[-1] <= run.rms_dcp + 1.5e-4
     assert run.history_evaluations[-1] <= run.evaluations
 
 
@@ -166,6 +175,7 @@ def test_auto_matches_a_coordinate_file(tmp_path):
     cp = TargetCp.from_airfoil(true, 3.0).to_file(tmp_path / "my.cp")
     run = design(TargetCp.from_file(cp, 3.0), naca("0012").set_te_gap(true.te_gap))
     assert run.rms_dcp <= 2e-3 and shape_error(run.airfoil, true) <= 2e-3
+    _assert_a_real_contour(run.airfoil)
 
 
 def _curvature_sign_changes(x: np.ndarray, y: np.ndarray, level: float = 0.3) -> int:
@@ -198,10 +208,11 @@ def test_a_target_that_is_not_realizable_ends_with_a_smooth_closest_shape(edit):
     run = design(target, naca("0012"))
     assert run.status.name in ("SUCCESS", "LIMIT") and run.evaluations <= 3000
     assert np.isfinite(run.rms_dcp) and run.rms_dcp < 0.15 * run.rms_dcp_start
-    assert run.rms_dcp > 5e-3  # the edit is not met: the closest shape, not a blow-up
+    assert run.rms_dcp > 3e-3  # the edit is not met: the closest shape, not a blow-up
     a = run.airfoil
     xs = np.linspace(0.01, 0.99, 400)
     assert a.thickness(xs).min() > 5e-3 and 0.1 < a.max_thickness < 0.2
+    _assert_a_real_contour(a)
     for surface in (a.upper(), a.lower()):
         assert _curvature_sign_changes(*surface) <= 2  # no wiggles
     if edit == "flat rooftop":

@@ -39,8 +39,8 @@ def test_study_command(tmp_path, capsys):
     cores = os.cpu_count() or 1
     workers = cores if cores > 1 else 0
     assert result["workers"] == workers and result["cores"] == cores
-    # 2n processors, n the design variables of the last stage of params="auto" (96 modes)
-    assert result["solver_seconds"] == 60.0 and result["processors"] == 192
+    # 2n processors, n the design variables of the last stage of params="auto" (48 or 96 modes)
+    assert result["solver_seconds"] == 60.0 and result["processors"] in (96, 192)
     assert result["warmup_seconds"] > 0
     assert result["measured_columns"] == ["wall_time"]
     assert result["modelled_columns"] == ["modelled_time"]

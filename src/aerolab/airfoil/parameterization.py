@@ -473,6 +473,26 @@ class NormalModes:
             )
         return V @ self._basis[2].T
 
+    def bending(self) -> np.ndarray:
+        """The linear map from a design vector to the bending of its displacement, ``(M - 2, n)``.
+
+        Row ``j`` is the second derivative of the normal displacement along the arc length at
+        interior fine point ``j`` (three-point differences on the uneven spacing), times the
+        square root of its share of the arc length: ``|bending() @ v|^2`` is the integral of
+        the displacement's squared second derivative over the contour, the energy of a thin
+        elastic strip laid along it. A smooth correction of the nose (5e-4 chord over 1e-2 of
+        arc length) has an integral of about 0.1; a kink of 1e-4 chord over 2e-4 of arc length
+        about 1e4.
+        """
+        fine, _, B = self._basis
+        h = np.hypot(np.diff(fine.x), np.diff(fine.y))
+        h = np.maximum(h, 1e-12 * float(np.sum(h)))
+        lo, hi = h[:-1], h[1:]
+        mid = 0.5 * (lo + hi)
+        # D''_j = [(D_{j+1} - D_j) / h_j - (D_j - D_{j-1}) / h_{j-1}] / mid_j
+        rows = B[2:] / hi[:, None] - B[1:-1] * (1.0 / hi + 1.0 / lo)[:, None] + B[:-2] / lo[:, None]
+        return rows / mid[:, None] * np.sqrt(mid)[:, None]
+
     def polylines(self, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The moved fine polylines, ``(k, M)`` each."""
         fine, normal, _ = self._basis

@@ -177,16 +177,28 @@ def target_front(targets: Sequence[TargetCp]) -> float:
 
 
 #: Normal modes of the refinement stages after the CST stage; the last one repeats while a
-#: stage still lowers the rms by more than `STALL`.
+#: stage still lowers the rms by more than `STAGE_GAIN`.
 SCHEDULE = (24, 48, 96)
-#: Relative rms decrease below which an iteration ends its stage, and a stage of the last mode
-#: count ends the refinement.
+#: Relative rms decrease below which an iteration ends its stage.
 STALL = 0.05
+#: Relative rms decrease below which a stage of the last mode count ends the refinement (its
+#: stages creep by 10 % each once the mismatch is some 1e-4: NACA 23021 went from 3.7e-4 to
+#: 2.7e-4 in five more stages, 1000 evaluations).
+STAGE_GAIN = 0.15
 #: Central-difference step of the mode amplitudes with viscous XFOIL (chord units): above the
 #: noise of its boundary-layer convergence (about 1e-4 in Cp). Measured on the exact NACA 2412
 #: at 4 deg, Re 1e6 from NACA 0012: 3e-4 reaches rms 2.5e-3 (1162 evaluations), 1e-4 stalls at
 #: 3.0e-3, 1e-3 at 4.8e-3.
 VISCOUS_FD_STEP = 3e-4
+#: rms Cp difference at which the refinement ends: the same section taken from different
+#: sources (coordinates at 120 to 640 panels) and paneled by `panel_nodes` differs from itself
+#: by rms 4e-5 to 3e-4, so a smaller mismatch is matching that noise, not the shape.
+FLOOR = 2e-4
+#: Weight of the bending of a stage's displacement (`NormalModes.bending`) in its objective:
+#: ``SMOOTHING**2`` times the integral of the squared second derivative. A smooth correction
+#: (integral about 0.1) costs some 1e-9, below a matched design's mismatch (1e-7); a kink of
+#: the contour 1e-4 chord deep (integral about 1e4) costs 1e-4, a thousand times more.
+SMOOTHING = 1e-4
 #: Damping factors of the Levenberg-Marquardt candidates, relative to the largest singular value.
 DAMPING = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 
@@ -232,6 +244,7 @@ def _stage(
     goal: float = -1.0,
     max_iter: int = 12,
     sequential: bool = False,
+    smooth: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, list[IterationRecord], bool]:
     """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
     ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
@@ -240,7 +253,14 @@ def _stage(
     with both failed sits out that iteration (`_jacobian`). The stage ends at
     an rms of ``goal``, after an iteration that gains less than `STALL`, or when no candidate
     is lower. ``sequential`` asks for one point at a time (the serial baseline's way: the same
-    points, each its own solver run)."""
+    points, each its own solver run). ``smooth`` (rows ``S``, linear in ``v``) adds
+    ``|S v|^2`` to the objective: its rows join the Jacobian and the residuals exactly, with no
+    evaluation."""
+    L = np.zeros((0, m)) if smooth is None else np.asarray(smooth, dtype=float)
+
+    def objective(vs: np.ndarray, rs: np.ndarray) -> np.ndarray:
+        rows = np.sum(np.atleast_2d(rs) ** 2, axis=1)
+        return rows + np.sum((np.atleast_2d(vs) @ L.T) ** 2, axis=1)
 
     def evaluate(X: np.ndarray) -> np.ndarray:
         if not sequential:
@@ -263,14 +283,14 @@ def _stage(
         if J is None:
             stalled = True
             break
-        U, S, Vt = np.linalg.svd(J, full_matrices=False)
-        g = U.T @ r
+        U, S, Vt = np.linalg.svd(np.vstack([J, L]), full_matrices=False)
+        g = U.T @ np.concatenate([r, L @ v])
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
         RC = evaluate(C)
         used += len(DAMPING)
-        vals = np.where(np.all(np.isfinite(RC), axis=1), np.sum(RC**2, axis=1), np.inf)
+        vals = np.where(np.all(np.isfinite(RC), axis=1), objective(C, RC), np.inf)
         j = int(np.argmin(vals))
-        old = float(np.sum(r**2))
+        old = float(objective(v, r)[0])
         if not vals[j] < old:
             stalled = True
             break
@@ -278,7 +298,7 @@ def _stage(
             IterationRecord(
                 nit=nit0 + len(records) + 1,
                 fun=float(vals[j]),
-                grad_norm=float(np.max(np.abs(2.0 * J.T @ r))),
+                grad_norm=float(np.max(np.abs(2.0 * (J.T @ r + L.T @ (L @ v))))),
                 step=float(np.linalg.norm(C[j] - v)),
                 nfev=2 * m + len(DAMPING),
                 wall_time=time.perf_counter() - t0,
@@ -317,7 +337,7 @@ def refine(
     base, so the node spacing stays that of the rule and the linearization is fresh. A stage
     ends when an iteration lowers the rms by less than `STALL` (relative) or finds no better
     candidate; the refinement ends at ``rms_goal``, at ``maxfev`` evaluations, or when a stage
-    of the last mode count lowers the rms by less than `STALL`.
+    of the last mode count lowers the rms by less than `STAGE_GAIN`, or at an rms of `FLOOR`.
 
     Parameters
     ----------
@@ -409,7 +429,15 @@ def refine(
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
                 v, r, n, recs, _ = _stage(
-                    ev, m, r, maxfev - used, step, nit0 + len(records), goal, sequential=sequential
+                    ev,
+                    m,
+                    r,
+                    maxfev - used,
+                    step,
+                    nit0 + len(records),
+                    goal,
+                    sequential=sequential,
+                    smooth=SMOOTHING * modes_k.bending(),
                 )
                 stats = _merged(stats, ev.stats)
             used += n
@@ -418,11 +446,15 @@ def refine(
             if rms <= goal:
                 status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                 break
-            if k >= len(schedule) - 1 and rms > (1.0 - STALL) * prev_end:
+            if rms <= FLOOR:
+                status = Status.SUCCESS
+                message = f"converged: rms {rms:.2g} is below the paneling floor {FLOOR:g}"
+                break
+            if k >= len(schedule) - 1 and rms > (1.0 - STAGE_GAIN) * prev_end:
                 status = Status.SUCCESS
                 message = (
                     f"converged: a stage of {m} normal modes lowered the rms by less than "
-                    f"{STALL:.0%}"
+                    f"{STAGE_GAIN:.0%}"
                 )
                 break
             prev_end = rms
