@@ -341,6 +341,7 @@ class CpMismatch:
             repanel=self.re is not None or self.xfoil_panels > 0,
             n_panels=int(self.xfoil_panels) or 160,
             point_timeout=self.xfoil_timeout,
+            retry=True,  # a viscous point XFOIL stalled on, again from a neighbouring angle
         )
         return self._xfoil_values(X, Y, alphas, results)
 

@@ -209,6 +209,7 @@ class TargetCp:
                 repanel=re is not None or xfoil_panels > 0,
                 n_panels=int(xfoil_panels) or 160,
                 point_timeout=timeout,
+                retry=True,  # as the designs (CpMismatch): a stalled viscous point again
             )
             if not res.converged[0] or res.cp is None or res.cp[0] is None:
                 raise EvaluationError(

@@ -26,6 +26,7 @@ Only a missing executable raises (`XfoilNotFound`), and inputs out of range
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import re as regex
@@ -546,6 +547,7 @@ def run_many(
     cp: bool = False,
     timeout: float | None = None,
     point_timeout: float | None = None,
+    retry: bool = False,
 ) -> list[XfoilResult]:
     """Analyze several airfoils in ONE XFOIL process, each at the same angles.
 
@@ -578,6 +580,10 @@ def run_many(
         `STARTUP_S` more. A point past it is killed and flagged (reason "timed out after X s"),
         and the points after it run on in a fresh XFOIL process. A process that crashes is
         treated alike: the point it died on is flagged with the crash, the rest run on.
+    retry : bool
+        Viscous only: run each point XFOIL did not converge on (not one timed out or lost to a
+        crash) again, its boundary layer first converged at a neighbouring angle (`RETRY_FROM`,
+        each in turn, in one fresh process per angle), keeping the first that converges.
 
     Returns
     -------
@@ -648,7 +654,7 @@ def run_many(
                     break
                 lost[rest[0]] = crash
             todo = rest[1:]  # a fresh process for the points after the one lost
-        return [
+        results = [
             _collect(
                 work,
                 k,
@@ -665,6 +671,77 @@ def run_many(
             )  # fmt: skip
             for k, a in enumerate(foils)
         ]
+    if retry and re is not None:
+        opts = {
+            "re": re, "mach": mach, "ncrit": ncrit, "xtr": xtr, "iterations": iterations,
+            "repanel": repanel, "n_panels": n_panels, "cp": cp, "timeout": timeout,
+            "point_timeout": point_timeout,
+        }  # fmt: skip
+        results = _retried(foils, alpha, results, set(lost), opts)
+    return results
+
+
+#: Offsets [deg] of the angles a failed viscous point is retried from (`run_many`'s
+#: ``retry``): XFOIL's Newton iteration of the boundary layer can stall (its rms residual
+#: constant from the 5th iteration on, e.g. a transition point between two nodes) from the
+#: initial boundary layer of one angle and converge from a layer converged at another; the
+#: converged point is the same (NACA 2412 at 3 deg, Re 1e6: identical Cp direct and from 0 or 4
+#: deg). Measured on 171 designs of a viscous design at 3 deg that failed: from alpha - 3 deg 74
+#: converged, from alpha + 1 deg 70, from either 116; run again alike, none; with 200
+#: iterations instead of 100, 2.
+RETRY_FROM = (-3.0, 1.0)
+
+
+def _retried(
+    foils: list[Airfoil],
+    alpha: np.ndarray,
+    results: list[XfoilResult],
+    lost: set[tuple[int, int]],
+    opts: dict[str, Any],
+) -> list[XfoilResult]:
+    """``results`` with their failed points (those not in ``lost``) run again from the angles
+    of `RETRY_FROM`: for each, one `run_many` of the airfoils that failed at an angle, at
+    ``[angle + offset, angle]``."""
+    results = list(results)
+    for offset in RETRY_FROM:
+        for j, a in enumerate(alpha):
+            ks = [k for k, r in enumerate(results) if not r.converged[j] and (k, j) not in lost]
+            if not ks:
+                continue
+            got = run_many([foils[k] for k in ks], [a + offset, a], **opts)
+            for k, g in zip(ks, got, strict=True):
+                if g.converged[1]:
+                    results[k] = _with_point(results[k], j, g, 1)
+    return results
+
+
+def _with_point(res: XfoilResult, j: int, other: XfoilResult, i: int) -> XfoilResult:
+    """``res`` with its point ``j`` replaced by point ``i`` of ``other`` (converged), its
+    status and message anew."""
+    arrays = {
+        name: np.array(getattr(res, name), copy=True)
+        for name in ("cl", "cd", "cdp", "cm", "xtr_top", "xtr_bottom", "converged")
+    }
+    for name, values in arrays.items():
+        values[j] = getattr(other, name)[i]
+    reasons = list(res.reasons) or [""] * res.converged.size
+    reasons[j] = "converged"
+    cp = res.cp
+    if cp is not None and other.cp is not None:
+        cp = tuple(other.cp[i] if jj == j else c for jj, c in enumerate(cp))
+    x = res.x if res.x is not None else other.x
+    y = res.y if res.y is not None else other.y
+    conv = arrays["converged"]
+    m = conv.size
+    status, message = res.status, res.message
+    if conv.all():
+        status = Status.SUCCESS
+        message = "converged" if m == 1 else f"all {m} points converged"
+    elif status == Status.NOT_CONVERGED:
+        message = f"{int((~conv).sum())} of {m} points did not converge"
+    return dataclasses.replace(
+        res, **arrays, cp=cp, x=x, y=y, reasons=tuple(reasons), status=status, message=message
+    )
 
 
 def _collect(
