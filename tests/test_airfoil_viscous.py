@@ -128,6 +128,54 @@ def test_bad_point_timeout_is_an_input_error():
         xfoil.run(naca("0012"), [2.0], point_timeout=-1)
 
 
+def test_a_stalled_viscous_point_converges_when_retried_from_a_neighbouring_angle():
+    # NACA 0012 at 2 deg, Re 1e6, 120 XFOIL panels: XFOIL's Newton iteration stalls (rms
+    # residual constant from its 5th iteration on) when the point is run alone
+    foil, kw = naca("0012", 160), {"re": 1e6, "n_panels": 120, "cp": True}
+    alone = xfoil.run_many([foil], [2.0], **kw)[0]
+    assert not alone.converged[0] and "VISCAL" in alone.reasons[0]
+    got = xfoil.run_many([foil, naca("2412", 160)], [2.0], retry=True, **kw)
+    assert [r.success for r in got] == [True, True]
+    assert got[0].reasons == ("converged",) and got[0].message == "converged"
+    # the same point as XFOIL's own sweep from -1 deg: one boundary-layer solution
+    ref = xfoil.run(foil, [-1.0, 2.0], **kw)
+    assert ref.converged.all()
+    np.testing.assert_allclose(got[0].cp[0], ref.cp[1], atol=2e-5)
+    assert got[0].cl[0] == pytest.approx(ref.cl[1], abs=1e-4)
+    assert got[0].cd[0] == pytest.approx(ref.cd[1], rel=1e-3)
+    assert got[0].xtr_top[0] == pytest.approx(ref.xtr_top[1], abs=1e-3)
+    assert got[0].x.size == ref.x.size == got[0].cp[0].size
+    # the design that converged at once is what it is without the retry
+    plain = xfoil.run(naca("2412", 160), [2.0], **kw)
+    np.testing.assert_array_equal(got[1].cp[0], plain.cp[0])
+
+
+def test_a_retried_point_that_fails_again_keeps_xfoils_words():
+    res = xfoil.run_many([naca("0012")], [2.0, 25.0], re=1e6, iterations=30, retry=True)[0]
+    assert res.converged.tolist() == [True, False]
+    assert res.status == Status.NOT_CONVERGED and res.message == "1 of 2 points did not converge"
+    assert "VISCAL: Convergence failed".replace("  ", " ") in res.reasons[1]
+
+
+def test_a_timed_out_point_is_not_retried(hanging_xfoil, monkeypatch):
+    calls = []
+    real = xfoil.run_many
+
+    def counted(*args, **kwargs):
+        calls.append(args[1])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(xfoil, "run_many", counted)
+    hanging_xfoil("ALFA 3.0000")
+    res = real([naca("2412")], [2.0, 3.0], re=1e6, point_timeout=1.0, retry=True)[0]
+    assert res.converged.tolist() == [True, False]
+    assert res.reasons[1].startswith("timed out after 1 s")
+    assert calls == []  # no retry ran (run_many calls itself only for a retry)
+    # a point that stalls is retried: once from alpha - 3 deg (it converges then)
+    res = real([naca("0012", 160)], [2.0], re=1e6, n_panels=120, retry=True)[0]
+    assert res.success and [list(a) for a in calls] == [[-1.0, 2.0]]
+
+
 # ----------------------------------------------------------------------------- viscous design
 RE, ALPHA, PANELS = 1e6, 4.0, 120
 
@@ -324,3 +372,26 @@ def test_auto_viscous_design_matches_the_exact_naca2412():
     assert run.max_shape_error < 2e-3  # measured 2.7e-4 to 4.1e-4
     assert run.max_shape_error == pytest.approx(shape_error(run.airfoil, shape))
     assert run.result.evaluations.failed == len(run.result.evaluations.errors)
+
+
+def test_auto_viscous_design_reaches_the_exact_naca2412_at_3_degrees():
+    # before failed points were retried (xfoil.run_many retry), 22 % of XFOIL's points here did
+    # not converge and the design stalled at rms 4.4e-3 (784 evaluations)
+    from aerolab.airfoil.inverse import TargetCp, design
+
+    shape = naca("2412", 160)
+    target = TargetCp.from_airfoil(shape, 3.0, solver="xfoil", re=RE, xfoil_panels=PANELS)
+    run = design(
+        target,
+        naca("0012", 160),
+        "auto",
+        solver="xfoil",
+        re=RE,
+        xfoil_panels=PANELS,
+        n_panels=PANELS,
+        rms_goal=3e-3,
+        options={"maxfev": 1200},
+    )
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 1.9e-3, 514 evaluations
+    assert run.max_shape_error < 2e-3  # measured 2.8e-4
+    assert run.result.evaluations.failed < 0.1 * run.evaluations  # measured 18 of 514
