@@ -181,10 +181,12 @@ def target_front(targets: Sequence[TargetCp]) -> float:
 SCHEDULE = (24, 48, 96)
 #: Relative rms decrease below which an iteration ends its stage.
 STALL = 0.05
-#: Relative rms decrease below which a stage of the last mode count ends the refinement (its
-#: stages creep by 10 % each once the mismatch is some 1e-4: NACA 23021 went from 3.7e-4 to
-#: 2.7e-4 in five more stages, 1000 evaluations).
+#: Relative rms decrease below which a stage of the last mode count ends the refinement once
+#: the rms is within `NEAR_FLOOR` times `FLOOR` (there the stages creep by about 10 % each:
+#: NACA 23021 went from 3.7e-4 to 2.7e-4 in five more stages, 1000 evaluations); above it,
+#: `STALL`.
 STAGE_GAIN = 0.15
+NEAR_FLOOR = 2.5
 #: Central-difference step of the mode amplitudes with viscous XFOIL (chord units): above the
 #: noise of its boundary-layer convergence (about 1e-4 in Cp). Measured on the exact NACA 2412
 #: at 4 deg, Re 1e6 from NACA 0012: 3e-4 reaches rms 2.5e-3 (1162 evaluations), 1e-4 stalls at
@@ -197,7 +199,8 @@ FLOOR = 2e-4
 #: Weight of the bending of a stage's displacement (`NormalModes.bending`) in its objective:
 #: ``SMOOTHING**2`` times the integral of the squared second derivative. A smooth correction
 #: (integral about 0.1) costs some 1e-9, below a matched design's mismatch (1e-7); a kink of
-#: the contour 1e-4 chord deep (integral about 1e4) costs 1e-4, a thousand times more.
+#: the contour 1e-4 chord deep (integral about 1e4) costs 1e-4, a thousand times more (3e-5
+#: let designs to non-realizable targets fold at the nose again).
 SMOOTHING = 1e-4
 #: Damping factors of the Levenberg-Marquardt candidates, relative to the largest singular value.
 DAMPING = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
@@ -337,7 +340,8 @@ def refine(
     base, so the node spacing stays that of the rule and the linearization is fresh. A stage
     ends when an iteration lowers the rms by less than `STALL` (relative) or finds no better
     candidate; the refinement ends at ``rms_goal``, at ``maxfev`` evaluations, or when a stage
-    of the last mode count lowers the rms by less than `STAGE_GAIN`, or at an rms of `FLOOR`.
+    of the last mode count lowers the rms by less than `STALL` (`STAGE_GAIN` near the floor),
+    or at an rms of `FLOOR`.
 
     Parameters
     ----------
@@ -450,11 +454,12 @@ def refine(
                 status = Status.SUCCESS
                 message = f"converged: rms {rms:.2g} is below the paneling floor {FLOOR:g}"
                 break
-            if k >= len(schedule) - 1 and rms > (1.0 - STAGE_GAIN) * prev_end:
+            gain = STAGE_GAIN if rms <= NEAR_FLOOR * FLOOR else STALL
+            if k >= len(schedule) - 1 and rms > (1.0 - gain) * prev_end:
                 status = Status.SUCCESS
                 message = (
                     f"converged: a stage of {m} normal modes lowered the rms by less than "
-                    f"{STAGE_GAIN:.0%}"
+                    f"{gain:.0%}"
                 )
                 break
             prev_end = rms
