@@ -392,6 +392,6 @@ def test_auto_viscous_design_reaches_the_exact_naca2412_at_3_degrees():
         rms_goal=3e-3,
         options={"maxfev": 1200},
     )
-    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 1.9e-3, 514 evaluations
-    assert run.max_shape_error < 2e-3  # measured 2.8e-4
-    assert run.result.evaluations.failed < 0.1 * run.evaluations  # measured 18 of 514
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.9e-3 (358 evaluations)
+    assert run.max_shape_error < 2e-3  # measured 3.6e-4
+    assert run.result.evaluations.failed < 0.1 * run.evaluations  # measured 15 of 358
