@@ -171,6 +171,18 @@ class StageResiduals:
         return out[0] if V.ndim == 1 else out
 
 
+def backward_steps(X: np.ndarray) -> np.ndarray:
+    """How far the nodes of each contour run backwards in x, ``(k,)``: the root sum of
+    squares of the x steps towards the trailing edge's opposite on each surface (split at the
+    node of smallest x). Zero for a contour whose surfaces each run one way in x, as every
+    section's do and as the coordinate reader requires."""
+    X = np.atleast_2d(X)
+    steps = np.diff(X, axis=1)  # Selig order: x falls over the upper surface, rises over the lower
+    upper = np.arange(steps.shape[1])[None, :] < np.argmin(X, axis=1)[:, None]
+    wrong = np.where(upper, np.maximum(steps, 0.0), np.maximum(-steps, 0.0))
+    return np.sqrt(np.sum(wrong**2, axis=1))
+
+
 def target_front(targets: Sequence[TargetCp]) -> float:
     """The smallest x of the targets' Cp (the nose of a target airfoil on its nodes)."""
     return float(min(min(t.x_upper.min(), t.x_lower.min()) for t in targets))
@@ -201,7 +213,11 @@ FLOOR = 2e-4
 #: (integral about 0.1) costs some 1e-9, below a matched design's mismatch (1e-7); a kink of
 #: the contour 1e-4 chord deep (integral about 1e4) costs 1e-4, a thousand times more (3e-5
 #: let designs to non-realizable targets fold at the nose again).
-SMOOTHING = 1e-4
+SMOOTHING = 3e-5
+#: The stiffest bending weight: a stage whose result runs backwards in x somewhere (a fold the
+#: coordinate reader refuses, `backward_steps`) is done again from its base with three times
+#: the weight, up to this.
+STIFFEST = 3e-4
 #: Damping factors of the Levenberg-Marquardt candidates, relative to the largest singular value.
 DAMPING = (1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0)
 
@@ -432,17 +448,24 @@ def refine(
                     stats = _merged(stats, ev.stats)
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
-                v, r, n, recs, _ = _stage(
-                    ev,
-                    m,
-                    r,
-                    maxfev - used,
-                    step,
-                    nit0 + len(records),
-                    goal,
-                    sequential=sequential,
-                    smooth=SMOOTHING * modes_k.bending(),
-                )
+                r_base, weight, n = r, SMOOTHING, 0
+                while True:
+                    v, r, spent, recs, _ = _stage(
+                        ev,
+                        m,
+                        r_base,
+                        maxfev - used - n,
+                        step,
+                        nit0 + len(records),
+                        goal,
+                        sequential=sequential,
+                        smooth=weight * modes_k.bending(),
+                    )
+                    n += spent
+                    folded = backward_steps(modes_k.coordinates(v[None])[0])[0] > 1e-9
+                    if not folded or weight >= STIFFEST:
+                        break
+                    weight *= 3.0  # the stage folded the contour: again, with a stiffer strip
                 stats = _merged(stats, ev.stats)
             used += n
             records.extend(recs)
