@@ -7,6 +7,8 @@ rms dCp <= 2e-3 at the 60 stations, a shape within 2e-3 chord of the true sectio
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -268,3 +270,45 @@ def test_the_serial_baseline_refines_one_point_at_a_time_on_the_same_path():
     # and design() gives QNMDIF's refinement the serial way
     run = design(target, naca("0012"), method="qnmdif", options={"maxfev": 400})
     assert set(run.result.evaluations.batch_computed) == {1}
+
+
+def test_transition_windows_weigh_down_the_stations_near_each_transition_point():
+    from aerolab.airfoil import refine
+    from aerolab.airfoil.inverse import CpMismatch
+
+    shape = naca("2412", 160)
+    t1 = TargetCp.from_airfoil(shape, 2.0)
+    t2 = dataclasses.replace(TargetCp.from_airfoil(shape, 4.0), transition=(0.3, 1.0))
+    fun = CpMismatch([t1, t2], NormalModes(shape, 8, 120), xs=stations())
+    ns, n_rows = fun.xs.size, 4 * fun.xs.size + 5
+    xtr = np.array([[0.5, np.nan], [0.1, 0.9]])  # the base's: point 1 upper 0.5, lower unknown
+    w = refine.transition_weights(fun, xtr, n_rows)
+    low = refine.TRANSITION_WEIGHT
+    near = lambda x: np.abs(fun.xs - x) < refine.TRANSITION_WINDOW  # noqa: E731
+    expect = np.ones(n_rows)
+    expect[:ns][near(0.5)] = low  # point 1, upper: the base's transition
+    expect[2 * ns : 3 * ns][near(0.1) | near(0.3)] = low  # point 2, upper: base's and target's
+    expect[3 * ns : 4 * ns][near(0.9)] = low  # point 2, lower: the base's (the target's is 1)
+    np.testing.assert_array_equal(w, expect)
+    assert 2 <= np.sum(near(0.5)) <= 6  # a few stations, not a surface
+    assert np.all(refine.transition_weights(fun, None, n_rows)[: 2 * ns] == 1.0)
+
+
+def test_a_stage_minimizes_the_weighted_residuals_and_reports_the_plain_ones():
+    from aerolab.airfoil.refine import _stage
+
+    rng = np.random.default_rng(3)
+    A, b = rng.normal(size=(30, 4)), rng.normal(size=30)
+    w = np.where(np.arange(30) < 10, 0.2, 1.0)
+
+    class Linear:  # residuals A v - b, exact
+        def evaluate(self, V):
+            return np.atleast_2d(V) @ A.T - b, None
+
+    v, r, used, records, _ = _stage(Linear(), 4, -b, 10_000, 1e-3, 0, max_iter=3, row_weights=w)
+    expect = np.linalg.lstsq(w[:, None] * A, w * b, rcond=None)[0]
+    np.testing.assert_allclose(v, expect, rtol=1e-6)
+    np.testing.assert_allclose(r, A @ v - b, atol=1e-12)
+    assert records[-1].fun == pytest.approx(np.sum(r**2))  # the plain mismatch, not weighted
+    plain = np.linalg.lstsq(A, b, rcond=None)[0]
+    assert np.linalg.norm(v - plain) > 1e-2  # the weights changed the answer

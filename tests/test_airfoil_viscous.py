@@ -395,3 +395,50 @@ def test_auto_viscous_design_reaches_the_exact_naca2412_at_3_degrees():
     assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.9e-3 (358 evaluations)
     assert run.max_shape_error < 2e-3  # measured 3.6e-4
     assert run.result.evaluations.failed < 0.1 * run.evaluations  # measured 15 of 358
+
+
+def test_a_viscous_target_and_its_designs_carry_xfoils_transition_points():
+    from aerolab.airfoil.inverse import CpMismatch, TargetCp, stations
+    from aerolab.airfoil.parameterization import NormalModes
+
+    shape = naca("23012", 160)
+    target = TargetCp.from_airfoil(shape, 2.0, solver="xfoil", re=RE, xfoil_panels=PANELS)
+    res = xfoil.run(shape, [2.0], re=RE, repanel=True, n_panels=PANELS)
+    assert target.transition == pytest.approx((res.xtr_top[0], res.xtr_bottom[0]), abs=1e-4)
+    assert 0.2 < target.transition[0] < 0.5 and 0.8 < target.transition[1] < 1.0
+    assert TargetCp.from_airfoil(shape, 2.0).transition is None  # inviscid: none
+    fun = CpMismatch(
+        target,
+        NormalModes(shape, 8, PANELS),
+        solver="xfoil",
+        re=RE,
+        xs=stations(),
+        xfoil_panels=PANELS,
+    )
+    values = fun.solve(np.zeros((2, 8)))
+    assert values.xtr.shape == (2, 1, 2)
+    np.testing.assert_allclose(values.xtr[0, 0], target.transition, atol=0.02)
+
+
+def test_auto_viscous_design_gets_past_the_transition_jump_of_naca23012():
+    # the stages with XFOIL's transition windows weighed down (refine.transition_weights): with
+    # every station at full weight this design stalled at rms 3.8e-3 (972 evaluations) with the
+    # shape bent by 1.7e-3 chord at 0.6-0.8 c on the lower surface
+    from aerolab.airfoil.inverse import TargetCp, design
+
+    target = TargetCp.from_airfoil(
+        naca("23012", 160), 2.0, solver="xfoil", re=RE, xfoil_panels=PANELS
+    )
+    run = design(
+        target,
+        naca("0012", 160),
+        "auto",
+        solver="xfoil",
+        re=RE,
+        xfoil_panels=PANELS,
+        n_panels=PANELS,
+        rms_goal=3e-3,
+        options={"maxfev": 1200},
+    )
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.7e-3 (578 evaluations)
+    assert run.max_shape_error < 1e-3  # measured 2.8e-4

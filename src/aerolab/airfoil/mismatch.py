@@ -179,6 +179,8 @@ class PointValues:
         Lift and quarter-chord moment coefficients.
     cd : ndarray (k, m) or None
         Drag coefficients (viscous XFOIL runs only).
+    xtr : ndarray (k, m, 2) or None
+        Free transition x/c, upper then lower surface (viscous XFOIL runs only).
     """
 
     X: np.ndarray
@@ -187,6 +189,7 @@ class PointValues:
     cl: np.ndarray
     cm: np.ndarray
     cd: np.ndarray | None = None
+    xtr: np.ndarray | None = None
 
 
 class DesignFailures(EvaluationError):
@@ -355,6 +358,7 @@ class CpMismatch:
         Xn, Yn = np.full((k, n), np.nan), np.full((k, n), np.nan)
         cp = np.full((k, m, n), np.nan)
         cl, cm, cd = (np.full((k, m), np.nan) for _ in range(3))
+        xtr = np.full((k, m, 2), np.nan)
         errors: list[str | None] = []
         for i, (x, y, res) in enumerate(zip(X, Y, results, strict=True)):
             xn = x if res.x is None else res.x
@@ -366,13 +370,15 @@ class CpMismatch:
             if bad is None and all(c.size == n for c in cps) and xn.size == n:
                 cp[i] = np.array(cps)
                 cl[i], cm[i], cd[i] = res.cl, res.cm, res.cd
+                xtr[i, :, 0], xtr[i, :, 1] = res.xtr_top, res.xtr_bottom
                 errors.append(None)
             elif bad is None:
                 errors.append(f"XFOIL returned {cps[0].size} Cp values for {xn.size} nodes")
             else:
                 reason = res.reasons[bad] if res.reasons else res.message
                 errors.append(f"XFOIL, alpha {alphas[bad]:g} deg: {reason}")
-        values = PointValues(Xn, Yn, cp, cl, cm, cd if self.re is not None else None)
+        viscous = self.re is not None
+        values = PointValues(Xn, Yn, cp, cl, cm, *((cd, xtr) if viscous else (None, None)))
         if any(e is not None for e in errors):
             raise DesignFailures(errors, values)
         return values

@@ -188,6 +188,39 @@ def target_front(targets: Sequence[TargetCp]) -> float:
     return float(min(min(t.x_upper.min(), t.x_lower.min()) for t in targets))
 
 
+#: Half-width (chord) of the window around a free transition point in which a viscous stage
+#: weighs the Cp residuals by `TRANSITION_WEIGHT`: XFOIL's Cp jumps at transition (a laminar
+#: bubble), and a shape change far upstream moves the jump, so there the residual is neither
+#: smooth nor linear in the shape. NACA 23012 at 2 deg (Re 1e6) from NACA 0012 stalled at rms
+#: 3.8e-3 with the target's lower-surface jump near x = 0.95 mismatched: its Levenberg-Marquardt
+#: steps predicted 2.1e-3 and gave 1.5e-2, and the shape had bent by 1.7e-3 chord at 0.6-0.8 c
+#: to trade one residual against the other.
+TRANSITION_WINDOW = 0.03
+#: Weight of the Cp residuals inside a transition window while the windows are on.
+TRANSITION_WEIGHT = 0.2
+
+
+def transition_weights(fun: CpMismatch, xtr: np.ndarray | None, n_rows: int) -> np.ndarray:
+    """Row weights of a stage's residual vector (`StageResiduals`, ``n_rows`` long):
+    `TRANSITION_WEIGHT` for the Cp stations within `TRANSITION_WINDOW` of a free transition
+    point of the stage's base (``xtr``, ``(m, 2)``: upper and lower of each design point, NaN
+    where unknown) or of the target's (`TargetCp.transition`), 1 elsewhere (the other stations,
+    the penalty and nose rows)."""
+    w = np.ones(n_rows)
+    ns = fun.xs.size
+    for j, t in enumerate(fun.targets):
+        for side in range(2):
+            points = [] if xtr is None else [xtr[j, side]]
+            points += [] if t.transition is None else [t.transition[side]]
+            near = np.zeros(ns, dtype=bool)
+            for x in points:
+                if np.isfinite(x) and x < 1.0:  # 1: no transition ahead of the trailing edge
+                    near |= np.abs(fun.xs - x) < TRANSITION_WINDOW
+            start = (2 * j + side) * ns
+            w[start : start + ns][near] = TRANSITION_WEIGHT
+    return w
+
+
 #: Normal modes of the refinement stages after the CST stage; the last one repeats while a
 #: stage still lowers the rms by more than `STAGE_GAIN`.
 SCHEDULE = (24, 48, 96)
@@ -264,6 +297,7 @@ def _stage(
     max_iter: int = 12,
     sequential: bool = False,
     smooth: np.ndarray | None = None,
+    row_weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int, list[IterationRecord], bool]:
     """Levenberg-Marquardt iterations on one stage's modes from ``v = 0``: each a batch of
     ``2 m`` central differences for the Jacobian, then one batch of candidate steps (one per
@@ -274,11 +308,14 @@ def _stage(
     is lower. ``sequential`` asks for one point at a time (the serial baseline's way: the same
     points, each its own solver run). ``smooth`` (rows ``S``, linear in ``v``) adds
     ``|S v|^2`` to the objective: its rows join the Jacobian and the residuals exactly, with no
-    evaluation."""
+    evaluation. ``row_weights`` multiply the residuals in the objective (`transition_weights`);
+    the goal and the records are on the plain residuals (the mismatch the design reports)."""
     L = np.zeros((0, m)) if smooth is None else np.asarray(smooth, dtype=float)
+    w = np.ones(r0.size) if row_weights is None else np.asarray(row_weights, dtype=float)
 
     def objective(vs: np.ndarray, rs: np.ndarray) -> np.ndarray:
-        rows = np.sum(np.atleast_2d(rs) ** 2, axis=1)
+        with np.errstate(invalid="ignore"):  # a failed point's rows (inf) under a zero weight
+            rows = np.sum((np.atleast_2d(rs) * w) ** 2, axis=1)
         return rows + np.sum((np.atleast_2d(vs) @ L.T) ** 2, axis=1)
 
     def evaluate(X: np.ndarray) -> np.ndarray:
@@ -302,8 +339,8 @@ def _stage(
         if J is None:
             stalled = True
             break
-        U, S, Vt = np.linalg.svd(np.vstack([J, L]), full_matrices=False)
-        g = U.T @ np.concatenate([r, L @ v])
+        U, S, Vt = np.linalg.svd(np.vstack([w[:, None] * J, L]), full_matrices=False)
+        g = U.T @ np.concatenate([w * r, L @ v])
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
         RC = evaluate(C)
         used += len(DAMPING)
@@ -316,15 +353,15 @@ def _stage(
         records.append(
             IterationRecord(
                 nit=nit0 + len(records) + 1,
-                fun=float(vals[j]),
-                grad_norm=float(np.max(np.abs(2.0 * (J.T @ r + L.T @ (L @ v))))),
+                fun=float(np.sum(RC[j] ** 2)),
+                grad_norm=float(np.max(np.abs(2.0 * (J.T @ (w**2 * r) + L.T @ (L @ v))))),
                 step=float(np.linalg.norm(C[j] - v)),
                 nfev=2 * m + len(DAMPING),
                 wall_time=time.perf_counter() - t0,
             )
         )
         v, r = C[j], RC[j]
-        if np.sqrt(vals[j]) <= goal or np.sqrt(vals[j]) > (1.0 - STALL) * np.sqrt(old):
+        if np.sqrt(np.sum(r**2)) <= goal or np.sqrt(vals[j]) > (1.0 - STALL) * np.sqrt(old):
             break
     return v, r, used, records, stalled
 
@@ -395,8 +432,8 @@ def refine(
     """
     if not schedule or any(int(m) < 2 for m in schedule):
         raise InputError(f"refinement schedule needs mode counts of at least 2, got {schedule}")
+    viscous = solver == "xfoil" and (xfoil or {}).get("re") is not None
     if fd_step is None:
-        viscous = solver == "xfoil" and (xfoil or {}).get("re") is not None
         fd_step = VISCOUS_FD_STEP if viscous else (1e-4 if solver == "xfoil" else 1e-6)
     step = float(fd_step)
     goal = -1.0 if rms_goal is None else float(rms_goal)
@@ -411,6 +448,7 @@ def refine(
     v = np.zeros(0)
     targets = tuple(target) if isinstance(target, list | tuple) else (target,)
     front = target_front(targets) - 1e-5  # within 1e-5 chord: no guard
+    windows = viscous and TRANSITION_WINDOW > 0.0  # until their stages converge, then without
     with executors.resolved(executor) as pool:
         for k in itertools.count():
             m = int(schedule[min(k, len(schedule) - 1)])
@@ -449,6 +487,14 @@ def refine(
                     status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                     break
                 r_base, weight, n = r, SMOOTHING, 0
+                row_weights = None
+                if windows:  # where the base's transition lies: one more solve
+                    n += 1
+                    try:
+                        xtr = fun.solve(np.zeros((1, m))).xtr
+                    except DesignFailures as exc:
+                        xtr = exc.values.xtr
+                    row_weights = transition_weights(fun, None if xtr is None else xtr[0], r.size)
                 while True:
                     v, r, spent, recs, _ = _stage(
                         ev,
@@ -460,6 +506,7 @@ def refine(
                         goal,
                         sequential=sequential,
                         smooth=weight * modes_k.bending(),
+                        row_weights=row_weights,
                     )
                     n += spent
                     folded = backward_steps(modes_k.coordinates(v[None])[0])[0] > 1e-9
@@ -478,14 +525,19 @@ def refine(
                 message = f"converged: rms {rms:.2g} is below the paneling floor {FLOOR:g}"
                 break
             gain = STAGE_GAIN if rms <= NEAR_FLOOR * FLOOR else STALL
-            if k >= len(schedule) - 1 and rms > (1.0 - gain) * prev_end:
-                status = Status.SUCCESS
-                message = (
-                    f"converged: a stage of {m} normal modes lowered the rms by less than "
-                    f"{gain:.0%}"
-                )
-                break
-            prev_end = rms
+            seen = rms if row_weights is None else float(np.sqrt(np.sum((r * row_weights) ** 2)))
+            if k >= len(schedule) - 1 and seen > (1.0 - gain) * prev_end:
+                if windows:  # the windowed stages have converged: on, with every station
+                    windows, prev_end = False, np.inf
+                else:
+                    status = Status.SUCCESS
+                    message = (
+                        f"converged: a stage of {m} normal modes lowered the rms by less than "
+                        f"{gain:.0%}"
+                    )
+                    break
+            else:
+                prev_end = seen
             X, Y = modes.polylines(v)
             polyline, resample = Airfoil(X[0], Y[0], base.name), False
     assert modes is not None and r is not None

@@ -159,6 +159,10 @@ class TargetCp:
         The airfoil whose Cp this is (`from_airfoil`), None for a Cp file. It is not part of the
         problem's identity (a journal's fingerprint), only of the report: the design takes its
         trailing-edge gap, and its shape error is reported.
+    transition : (float, float) or None
+        Free transition x/c on the upper and lower surface of a viscous target from an airfoil
+        (XFOIL's), None otherwise. Not part of the problem's identity: the refinement of a
+        viscous design uses it to know where the target's Cp jumps (`refine.transition_weights`).
     """
 
     x_upper: np.ndarray
@@ -169,6 +173,7 @@ class TargetCp:
     mach: float = 0.0
     name: str = "target"
     shape: Airfoil | None = field(default=None, compare=False, repr=False)
+    transition: tuple[float, float] | None = field(default=None, compare=False, repr=False)
 
     @classmethod
     def from_airfoil(
@@ -195,7 +200,7 @@ class TargetCp:
         at the leading edge), on one rule by 4e-5 to 3e-4. ``n_panels=None`` keeps the
         airfoil's own nodes (a CST shape against CST designs, which have the CST's nodes).
         """
-        shape = airfoil
+        shape, transition = airfoil, None
         if solver == "panel" and n_panels is not None:
             airfoil = airfoil.repanel(n_panels)
         if solver == "xfoil":
@@ -216,6 +221,8 @@ class TargetCp:
                     f"XFOIL gave no Cp for the target {airfoil.name}: {res.reasons[0]}"
                 )
             x, cp = res.x, res.cp[0]
+            if re is not None:
+                transition = (float(res.xtr_top[0]), float(res.xtr_bottom[0]))
         elif solver == "panel":
             if re is not None:
                 raise InputError("a viscous target (re) needs solver='xfoil'")
@@ -224,7 +231,8 @@ class TargetCp:
         else:
             raise InputError(f"unknown solver {solver!r}; choose 'panel' or 'xfoil'")
         (xu, cu), (xl, cl) = split_surfaces(x, cp)
-        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), airfoil.name, shape=shape)
+        name = airfoil.name
+        return cls(xu, cu, xl, cl, float(alpha_deg), float(mach), name, shape, transition)
 
     @classmethod
     def from_file(
