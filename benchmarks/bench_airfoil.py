@@ -21,6 +21,9 @@
    Karman-Trefftz) from NACA 0012 on one core, and the XFOIL + SciPy BFGS anchor on the exact
    NACA 2412 in the same run (``--auto-only``: this part alone). Goals: rms dCp <= 2e-3 and
    shape error <= 2e-3 chord in <= 3000 evaluations and <= 20 s each.
+6. Viscous ``params="auto"`` (XFOIL, Re 1e6 and 3e5, Ncrit 9, 120 XFOIL panels) from NACA 0012 to
+   the viscous Cp of exact NACA sections, in this process (``--viscous-only``: this part alone).
+   Goal: rms dCp <= 3e-3 on every row.
 
 Run: ``.venv/bin/python benchmarks/bench_airfoil.py [--quick] [--speed]``; writes the "airfoil"
 section of docs/benchmarks.md (``--speed``: only its time per new geometry).
@@ -567,6 +570,75 @@ def auto_section(t0: float, flag: str) -> str:
     )
 
 
+# ----------------------------------------------------------------------------- 6. viscous
+#: Viscous targets: (section, alpha, Reynolds number), 120 XFOIL panels, Ncrit 9.
+VISCOUS = [
+    ("2412", 2.0, 1e6),
+    ("2412", 3.0, 1e6),
+    ("2412", 4.0, 1e6),
+    ("4412", 2.0, 1e6),
+    ("4412", 3.0, 1e6),
+    ("23012", 2.0, 1e6),
+    ("23012", 3.0, 1e6),
+    ("2412", 3.0, 3e5),
+]
+VISCOUS_PANELS = 120
+VISCOUS_HEADERS = [
+    "section, alpha, Re",
+    "rms dCp start",
+    "rms dCp",
+    "evaluations",
+    "failed",
+    "shape error [c]",
+    "wall time [s]",
+]
+
+
+def viscous_section(t0: float, flag: str) -> str:
+    load = os.getloadavg()[0]
+    rows = []
+    for sec, alpha, re in VISCOUS:
+        true = naca(sec, 160)
+        kw = {"solver": "xfoil", "re": re, "xfoil_panels": VISCOUS_PANELS}
+        target = TargetCp.from_airfoil(true, alpha, **kw)
+        run = design(
+            target,
+            naca("0012", 160),
+            "auto",
+            n_panels=VISCOUS_PANELS,
+            rms_goal=3e-3,
+            options={"maxfev": 1500},
+            **kw,
+        )
+        rows.append(
+            [
+                f"NACA {sec}, {alpha:g} deg, {re:.0e}",
+                run.rms_dcp_start,
+                run.rms_dcp,
+                run.evaluations,
+                run.result.evaluations.failed,
+                run.max_shape_error,
+                run.wall_time,
+            ]
+        )
+        print(table(VISCOUS_HEADERS, rows[-1:]).splitlines()[-1], flush=True)
+    v_table = table(VISCOUS_HEADERS, rows)
+    worst = max(r[2] for r in rows)
+    return (
+        "## Airfoil: viscous design with params=auto\n\n"
+        f"`benchmarks/bench_airfoil.py{' ' + flag if flag else ''}` on {machine()}, "
+        f"{time.perf_counter() - t0:.0f} s, load average {load:.1f} at the start and "
+        f"{os.getloadavg()[0]:.1f} at the end (a shared, noisy machine: one run each). "
+        "NACA 0012 to XFOIL's viscous Cp of each exact section (Ncrit 9, "
+        f"{VISCOUS_PANELS} XFOIL panels for target and designs), `design()` with params auto, "
+        '`rms_goal=3e-3`, at most 1500 evaluations, in this process. "failed": evaluations '
+        "XFOIL did not converge on, after the retry from neighbouring angles.\n\n"
+        + v_table
+        + f"\nGoal: rms dCp <= 3e-3 on every row: worst {worst:.2g} "
+        f"(**{'met' if worst <= 3e-3 else 'not met'}**).\n"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, shorter latency")
@@ -583,7 +655,16 @@ def main() -> None:
         action="store_true",
         help="only the realizable targets of params=auto and the XFOIL+BFGS anchor",
     )
+    parser.add_argument(
+        "--viscous-only", action="store_true", help="only the viscous designs of params=auto"
+    )
     args = parser.parse_args()
+    if args.viscous_only:
+        if not xfoil.available():
+            sys.exit("xfoil is not installed: run ./install.sh")
+        write_section("airfoil-viscous", viscous_section(time.perf_counter(), "--viscous-only"))
+        print("wrote the airfoil-viscous section of docs/benchmarks.md")
+        return
     if args.study_only:
         _study_section(time.perf_counter(), "--study-only")
         return
@@ -646,9 +727,9 @@ def main() -> None:
     write_section("airfoil", md)
     print(f"wrote the airfoil section of docs/benchmarks.md ({total:.0f} s)")
     _study_section(time.perf_counter(), "--quick" if args.quick else "")
-    write_section(
-        "airfoil-auto", auto_section(time.perf_counter(), "--quick" if args.quick else "")
-    )
+    flag = "--quick" if args.quick else ""
+    write_section("airfoil-auto", auto_section(time.perf_counter(), flag))
+    write_section("airfoil-viscous", viscous_section(time.perf_counter(), flag))
 
 
 def _study_section(t0: float, flag: str) -> None:

@@ -350,24 +350,21 @@ def test_refinement_jacobian_steps_around_failed_points():
     assert _jacobian(plus[3:], minus[3:], r, h) is None
 
 
-def test_auto_viscous_design_matches_the_exact_naca2412():
-    from aerolab.airfoil.geometry import shape_error
+def _auto_viscous(section: str, alpha: float):
+    """params="auto" from NACA 0012 to XFOIL's viscous Cp of the exact NACA ``section``."""
     from aerolab.airfoil.inverse import TargetCp, design
 
-    shape = naca("2412", 160)  # the exact section: no CST-8 shape matches it
-    alpha = 2.0
+    shape = naca(section, 160)  # the exact section: no CST-8 shape matches it
     target = TargetCp.from_airfoil(shape, alpha, solver="xfoil", re=RE, xfoil_panels=PANELS)
-    run = design(
-        target,
-        naca("0012", 160),
-        "auto",
-        solver="xfoil",
-        re=RE,
-        xfoil_panels=PANELS,
-        n_panels=PANELS,
-        rms_goal=3e-3,
-        options={"maxfev": 1200},
-    )
+    kw = {"solver": "xfoil", "re": RE, "xfoil_panels": PANELS, "n_panels": PANELS}
+    return design(target, naca("0012", 160), "auto", rms_goal=3e-3, options={"maxfev": 1200}, **kw)
+
+
+def test_auto_viscous_design_matches_the_exact_naca2412():
+    from aerolab.airfoil.geometry import shape_error
+
+    shape = naca("2412", 160)
+    run = _auto_viscous("2412", 2.0)
     assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.3e-3 to 2.8e-3
     assert run.max_shape_error < 2e-3  # measured 2.7e-4 to 4.1e-4
     assert run.max_shape_error == pytest.approx(shape_error(run.airfoil, shape))
@@ -377,21 +374,7 @@ def test_auto_viscous_design_matches_the_exact_naca2412():
 def test_auto_viscous_design_reaches_the_exact_naca2412_at_3_degrees():
     # before failed points were retried (xfoil.run_many retry), 22 % of XFOIL's points here did
     # not converge and the design stalled at rms 4.4e-3 (784 evaluations)
-    from aerolab.airfoil.inverse import TargetCp, design
-
-    shape = naca("2412", 160)
-    target = TargetCp.from_airfoil(shape, 3.0, solver="xfoil", re=RE, xfoil_panels=PANELS)
-    run = design(
-        target,
-        naca("0012", 160),
-        "auto",
-        solver="xfoil",
-        re=RE,
-        xfoil_panels=PANELS,
-        n_panels=PANELS,
-        rms_goal=3e-3,
-        options={"maxfev": 1200},
-    )
+    run = _auto_viscous("2412", 3.0)
     assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.9e-3 (358 evaluations)
     assert run.max_shape_error < 2e-3  # measured 3.6e-4
     assert run.result.evaluations.failed < 0.1 * run.evaluations  # measured 15 of 358
@@ -424,21 +407,6 @@ def test_auto_viscous_design_gets_past_the_transition_jump_of_naca23012():
     # the stages with XFOIL's transition windows weighed down (refine.transition_weights): with
     # every station at full weight this design stalled at rms 3.8e-3 (972 evaluations) with the
     # shape bent by 1.7e-3 chord at 0.6-0.8 c on the lower surface
-    from aerolab.airfoil.inverse import TargetCp, design
-
-    target = TargetCp.from_airfoil(
-        naca("23012", 160), 2.0, solver="xfoil", re=RE, xfoil_panels=PANELS
-    )
-    run = design(
-        target,
-        naca("0012", 160),
-        "auto",
-        solver="xfoil",
-        re=RE,
-        xfoil_panels=PANELS,
-        n_panels=PANELS,
-        rms_goal=3e-3,
-        options={"maxfev": 1200},
-    )
+    run = _auto_viscous("23012", 2.0)
     assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.7e-3 (578 evaluations)
     assert run.max_shape_error < 1e-3  # measured 2.8e-4
