@@ -3,7 +3,8 @@
 1. CPU-bound evaluations (about 20 ms of computation each): PARQNM on 2 worker processes against
    PARQNM serial (goal: speed-up >= 1.8), with QNMDIF and SciPy's BFGS serial for reference.
 2. The paper's setting: each evaluation waits about 50 ms on a remote solver, PARQNM with 2n
-   workers against QNMDIF (goal: PARQNM's wall time at most 0.25 of QNMDIF's).
+   workers (threads, each waiting on its evaluation) against QNMDIF (goal: PARQNM's wall time
+   at most 0.25 of QNMDIF's).
 3. Dask overhead: 0.5 s evaluations through a local Dask cluster against a process pool of the
    same size (goal: under 5 %).
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -64,9 +66,11 @@ def latency_bound(seconds: float):
     fun = Costly(rosenbrock, latency=seconds)
     x0 = np.zeros(N)
     rows = [ours("QNMDIF serial", fun, x0, method="qnmdif")]
-    with process_pool(2 * N) as pool:
+    # 2n workers that wait on remote solvers: threads (a local pool is capped at 4 processes
+    # a CPU, executors.max_workers, and a process that only waits needs no core of its own)
+    with ThreadPoolExecutor(2 * N) as pool:
         list(pool.map(time.sleep, [0.2] * (2 * N)))  # start every worker outside the timing
-        rows.append(ours(f"PARQNM, {2 * N} processes", fun, x0, executor=pool))
+        rows.append(ours(f"PARQNM, {2 * N} threads", fun, x0, executor=pool))
     rows.append(scipys("SciPy BFGS serial", fun, x0))
     return with_ratios(rows, "QNMDIF serial")
 
