@@ -394,7 +394,9 @@ def refine(
     ends when an iteration lowers the rms by less than `STALL` (relative) or finds no better
     candidate; the refinement ends at ``rms_goal``, at ``maxfev`` evaluations, or when a stage
     of the last mode count lowers the rms by less than `STALL` (`STAGE_GAIN` near the floor),
-    or at an rms of `FLOOR`.
+    or at an rms of `FLOOR`. With viscous XFOIL the stages first weigh the stations near the
+    transition points down (`transition_weights`, the rules on the weighted rms); when those
+    have converged, the stages go on with every station at full weight.
 
     Parameters
     ----------
