@@ -280,18 +280,19 @@ def test_transition_windows_weigh_down_the_stations_near_each_transition_point()
     t1 = TargetCp.from_airfoil(shape, 2.0)
     t2 = dataclasses.replace(TargetCp.from_airfoil(shape, 4.0), transition=(0.3, 1.0))
     fun = CpMismatch([t1, t2], NormalModes(shape, 8, 120), xs=stations())
-    ns, n_rows = fun.xs.size, 4 * fun.xs.size + 5
+    ns = fun.xs.size
     xtr = np.array([[0.5, np.nan], [0.1, 0.9]])  # the base's: point 1 upper 0.5, lower unknown
-    w = refine.transition_weights(fun, xtr, n_rows)
+    w = refine.transition_weights(fun, xtr)
     low = refine.TRANSITION_WEIGHT
     near = lambda x: np.abs(fun.xs - x) < refine.TRANSITION_WINDOW  # noqa: E731
-    expect = np.ones(n_rows)
+    expect = np.ones(4 * ns)  # upper and lower of each point: the Cp rows
     expect[:ns][near(0.5)] = low  # point 1, upper: the base's transition
     expect[2 * ns : 3 * ns][near(0.1) | near(0.3)] = low  # point 2, upper: base's and target's
     expect[3 * ns : 4 * ns][near(0.9)] = low  # point 2, lower: the base's (the target's is 1)
     np.testing.assert_array_equal(w, expect)
     assert 2 <= np.sum(near(0.5)) <= 6  # a few stations, not a surface
-    assert np.all(refine.transition_weights(fun, None, n_rows)[: 2 * ns] == 1.0)
+    assert np.all(refine.transition_weights(fun, None)[: 2 * ns] == 1.0)
+    np.testing.assert_array_equal(refine.padded(w, 4 * ns + 5), np.r_[w, np.ones(5)])
 
 
 def test_a_stage_minimizes_the_weighted_residuals_and_reports_the_plain_ones():
@@ -312,3 +313,44 @@ def test_a_stage_minimizes_the_weighted_residuals_and_reports_the_plain_ones():
     assert records[-1].fun == pytest.approx(np.sum(r**2))  # the plain mismatch, not weighted
     plain = np.linalg.lstsq(A, b, rcond=None)[0]
     assert np.linalg.norm(v - plain) > 1e-2  # the weights changed the answer
+
+
+def test_a_stage_steps_off_a_failed_base():
+    # XFOIL may fail on the refinement's base (a Cp file target, viscous, stopped the run with
+    # "the panel solver failed on the refinement's base"): its residuals are taken from the
+    # central-difference pairs around it, and the first solved step is taken
+    from aerolab.airfoil.refine import _stage
+
+    rng = np.random.default_rng(4)
+    A, b = rng.normal(size=(30, 4)), rng.normal(size=30)
+
+    class FailsAtTheOrigin:  # residuals A v - b, except at v = 0, where the solver fails
+        def evaluate(self, V):
+            V = np.atleast_2d(V)
+            R = V @ A.T - b
+            R[np.all(V == 0.0, axis=1)] = np.inf
+            return R, None
+
+    v, r, _, records, stalled = _stage(
+        FailsAtTheOrigin(), 4, np.array([np.inf]), 10_000, 1e-3, 0, max_iter=3
+    )
+    np.testing.assert_allclose(v, np.linalg.lstsq(A, b, rcond=None)[0], rtol=1e-6)
+    assert np.all(np.isfinite(r)) and records and not stalled
+
+
+def test_auto_keeps_the_cst_design_when_the_refinement_cannot_start(monkeypatch):
+    from aerolab.airfoil import refine
+    from aerolab.results import Status
+
+    def no_start(target, base, **kwargs):  # as when XFOIL fails on the base and every step
+        modes = NormalModes(base, 4, 120)
+        msg = "XFOIL failed on the refinement's base and on every step from it"
+        return refine.Refined(modes, np.zeros(4), np.inf, 9, (), Status.NO_PROGRESS, msg)
+
+    monkeypatch.setattr(refine, "refine", no_start)
+    target = TargetCp.from_airfoil(naca("2412"), 4.0)
+    run = design(target, naca("0012"), options={"maxfev": 300})
+    cst = design(target, naca("0012"), "cst:8", options={"maxfev": refine.CST_EVALUATIONS})
+    assert run.params == "auto" and run.rms_dcp == pytest.approx(cst.rms_dcp)
+    assert run.evaluations == cst.evaluations + 9
+    assert "refinement: XFOIL failed on the refinement's base" in run.result.message

@@ -410,3 +410,21 @@ def test_auto_viscous_design_gets_past_the_transition_jump_of_naca23012():
     run = _auto_viscous("23012", 2.0)
     assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.7e-3 (578 evaluations)
     assert run.max_shape_error < 1e-3  # measured 2.8e-4
+
+
+def test_auto_viscous_design_to_a_cp_file_written_from_xfoil(tmp_path):
+    # a Cp file has no transition point and its first refinement base was one XFOIL failed on:
+    # the run stopped with "the panel solver failed on the refinement's base"; now the stage
+    # steps off a failed base (refine._stage) and the windows use the designs' transition points
+    from aerolab.airfoil.inverse import TargetCp, design
+
+    res = xfoil.run(naca("23012", 160), [2.0], re=RE, cp=True, repanel=True, n_panels=PANELS)
+    path = tmp_path / "cp.txt"
+    rows = "".join(f"{x:9.5f} {c:9.5f}\n" for x, c in zip(res.x, res.cp[0], strict=True))
+    path.write_text("# NACA 23012, XFOIL, Re 1e6, alpha = 2\n" + rows)
+    target = TargetCp.from_file(path)
+    assert target.transition is None
+    kw = {"solver": "xfoil", "re": RE, "xfoil_panels": PANELS, "n_panels": PANELS}
+    start = naca("0012", PANELS)  # as the CLI's --start NACA0012 --panels 120
+    run = design(target, start, "auto", rms_goal=3e-3, options={"maxfev": 1200}, **kw)
+    assert run.rms_dcp_start > 0.1 and run.rms_dcp <= 3e-3  # measured 2.1e-3 (582 evaluations)

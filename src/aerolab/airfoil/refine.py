@@ -35,7 +35,7 @@ from aerolab.airfoil.inverse import (
     stations,
 )
 from aerolab.airfoil.parameterization import NormalModes
-from aerolab.errors import EvaluationError, InputError
+from aerolab.errors import InputError
 from aerolab.optimize import executors
 from aerolab.optimize.evaluate import MAX_ERRORS, BatchFailures, Evaluator
 from aerolab.optimize.executors import ExecutorLike
@@ -200,14 +200,14 @@ TRANSITION_WINDOW = 0.03
 TRANSITION_WEIGHT = 0.2
 
 
-def transition_weights(fun: CpMismatch, xtr: np.ndarray | None, n_rows: int) -> np.ndarray:
-    """Row weights of a stage's residual vector (`StageResiduals`, ``n_rows`` long):
-    `TRANSITION_WEIGHT` for the Cp stations within `TRANSITION_WINDOW` of a free transition
-    point of the stage's base (``xtr``, ``(m, 2)``: upper and lower of each design point, NaN
-    where unknown) or of the target's (`TargetCp.transition`), 1 elsewhere (the other stations,
-    the penalty and nose rows)."""
-    w = np.ones(n_rows)
+def transition_weights(fun: CpMismatch, xtr: np.ndarray | None) -> np.ndarray:
+    """Weights of the Cp rows of a stage's residual vector (`StageResiduals`; its penalty and
+    nose rows follow, weight 1): `TRANSITION_WEIGHT` for the stations within
+    `TRANSITION_WINDOW` of a free transition point of the stage's base (``xtr``, ``(m, 2)``:
+    upper and lower of each design point, NaN where unknown) or of the target's
+    (`TargetCp.transition`), 1 elsewhere."""
     ns = fun.xs.size
+    w = np.ones(2 * len(fun.targets) * ns)
     for j, t in enumerate(fun.targets):
         for side in range(2):
             points = [] if xtr is None else [xtr[j, side]]
@@ -273,17 +273,27 @@ def _jacobian(plus: np.ndarray, minus: np.ndarray, r: np.ndarray, step: float) -
     """The residual Jacobian ``(len(r), m)`` from the ``m`` plus and minus steps: central
     differences, one-sided ones (against the centre ``r``) for a mode whose other point failed
     (a viscous XFOIL point does not always converge), a zero column (the mode held this
-    iteration) where both failed; None when every point failed."""
+    iteration) where both failed or where the centre failed too; None when no column is left."""
     ok_p = np.all(np.isfinite(plus), axis=1)
     ok_m = np.all(np.isfinite(minus), axis=1)
+    if not np.all(np.isfinite(r)):  # a failed centre: central differences only
+        ok_p = ok_m = ok_p & ok_m
     if not np.any(ok_p | ok_m):
         return None
-    J = np.zeros((r.size, plus.shape[0]))
+    J = np.zeros((plus.shape[1], plus.shape[0]))
     both, fwd, bwd = ok_p & ok_m, ok_p & ~ok_m, ~ok_p & ok_m
     J[:, both] = (plus[both] - minus[both]).T / (2.0 * step)
     J[:, fwd] = (plus[fwd] - r).T / step
     J[:, bwd] = (r - minus[bwd]).T / step
     return J
+
+
+def padded(weights: np.ndarray | None, n: int) -> np.ndarray:
+    """``weights`` followed by ones, ``n`` long (all ones for None)."""
+    w = np.ones(n)
+    if weights is not None:
+        w[: len(weights)] = weights
+    return w
 
 
 def _stage(
@@ -308,10 +318,12 @@ def _stage(
     is lower. ``sequential`` asks for one point at a time (the serial baseline's way: the same
     points, each its own solver run). ``smooth`` (rows ``S``, linear in ``v``) adds
     ``|S v|^2`` to the objective: its rows join the Jacobian and the residuals exactly, with no
-    evaluation. ``row_weights`` multiply the residuals in the objective (`transition_weights`);
-    the goal and the records are on the plain residuals (the mismatch the design reports)."""
+    evaluation. ``row_weights`` multiply the first residuals in the objective
+    (`transition_weights`); the goal and the records are on the plain residuals (the mismatch
+    the design reports). A failed centre ``r0`` (XFOIL on the stage's base) is stepped off:
+    its residuals are taken as the mean of the central-difference pairs around it."""
     L = np.zeros((0, m)) if smooth is None else np.asarray(smooth, dtype=float)
-    w = np.ones(r0.size) if row_weights is None else np.asarray(row_weights, dtype=float)
+    w = np.ones(r0.size)  # the row weights, sized to the residuals of each Jacobian batch
 
     def objective(vs: np.ndarray, rs: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):  # a failed point's rows (inf) under a zero weight
@@ -335,18 +347,26 @@ def _stage(
         E = step * np.eye(m)
         R = evaluate(np.vstack([v + E, v - E]))
         used += 2 * m
+        if r.size != R.shape[1]:  # a failed centre's row of one inf
+            r = np.full(R.shape[1], np.inf)
+        w = padded(row_weights, R.shape[1])
         J = _jacobian(R[:m], R[m:], r, step)
-        if J is None:
+        pairs = np.all(np.isfinite(R[:m]), axis=1) & np.all(np.isfinite(R[m:]), axis=1)
+        if J is None or not (np.all(np.isfinite(r)) or pairs.any()):
             stalled = True
             break
+        # a failed centre (XFOIL on the stage's base): its residuals as the mean of the pairs
+        # around it, to second order in the step
+        r_lin = r if np.all(np.isfinite(r)) else 0.5 * np.mean(R[:m][pairs] + R[m:][pairs], 0)
         U, S, Vt = np.linalg.svd(np.vstack([w[:, None] * J, L]), full_matrices=False)
-        g = U.T @ np.concatenate([w * r, L @ v])
+        g = U.T @ np.concatenate([w * r_lin, L @ v])
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
         RC = evaluate(C)
         used += len(DAMPING)
         vals = np.where(np.all(np.isfinite(RC), axis=1), objective(C, RC), np.inf)
         j = int(np.argmin(vals))
         old = float(objective(v, r)[0])
+        old = old if np.isfinite(old) else np.inf  # a failed centre: any solved step is better
         if not vals[j] < old:
             stalled = True
             break
@@ -354,7 +374,7 @@ def _stage(
             IterationRecord(
                 nit=nit0 + len(records) + 1,
                 fun=float(np.sum(RC[j] ** 2)),
-                grad_norm=float(np.max(np.abs(2.0 * (J.T @ (w**2 * r) + L.T @ (L @ v))))),
+                grad_norm=float(np.max(np.abs(2.0 * (J.T @ (w**2 * r_lin) + L.T @ (L @ v))))),
                 step=float(np.linalg.norm(C[j] - v)),
                 nfev=2 * m + len(DAMPING),
                 wall_time=time.perf_counter() - t0,
@@ -480,9 +500,7 @@ def refine(
                 if r is None:  # the first base; later ones start where the last stage ended
                     R0, _ = ev.evaluate(np.zeros((1, m)))
                     used += 1
-                    r = R0[0]
-                    if not np.all(np.isfinite(r)):
-                        raise EvaluationError("the panel solver failed on the refinement's base")
+                    r = R0[0]  # not finite where XFOIL failed on it: the stage steps off it
                 modes, v = modes_k, np.zeros(m)
                 if float(np.sqrt(np.sum(r**2))) <= goal:
                     stats = _merged(stats, ev.stats)
@@ -496,7 +514,7 @@ def refine(
                         xtr = fun.solve(np.zeros((1, m))).xtr
                     except DesignFailures as exc:
                         xtr = exc.values.xtr
-                    row_weights = transition_weights(fun, None if xtr is None else xtr[0], r.size)
+                    row_weights = transition_weights(fun, None if xtr is None else xtr[0])
                 while True:
                     v, r, spent, recs, _ = _stage(
                         ev,
@@ -519,6 +537,10 @@ def refine(
             used += n
             records.extend(recs)
             rms = float(np.sqrt(np.sum(r**2)))
+            if not np.isfinite(rms):  # no stage step solved
+                status = Status.NO_PROGRESS
+                message = "XFOIL failed on the refinement's base and on every step from it"
+                break
             if rms <= goal:
                 status, message = Status.SUCCESS, f"rms goal {goal:g} reached"
                 break
@@ -527,7 +549,7 @@ def refine(
                 message = f"converged: rms {rms:.2g} is below the paneling floor {FLOOR:g}"
                 break
             gain = STAGE_GAIN if rms <= NEAR_FLOOR * FLOOR else STALL
-            seen = rms if row_weights is None else float(np.sqrt(np.sum((r * row_weights) ** 2)))
+            seen = float(np.sqrt(np.sum((r * padded(row_weights, r.size)) ** 2)))
             if k >= len(schedule) - 1 and seen > (1.0 - gain) * prev_end:
                 if windows:  # the windowed stages have converged: on, with every station
                     windows, prev_end = False, np.inf
@@ -655,6 +677,13 @@ def design_auto(
             nit0=int(first.result.nit),
             xfoil=xf,
             sequential=str(method).lower() == "qnmdif",
+        )
+    if not np.isfinite(ref.fun):  # the refinement could not start: the CST stage's design
+        stats = _merged(first.result.evaluations, ref.evaluations)
+        msg = f"CST stage: {first.message}; refinement: {ref.message}"
+        result = dataclasses.replace(first.result, message=msg, evaluations=stats)
+        return dataclasses.replace(
+            _relabel(first, t0), result=result, evaluations=first.evaluations + ref.nfev
         )
     fun = CpMismatch(
         first.targets,
