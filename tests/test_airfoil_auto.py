@@ -354,3 +354,20 @@ def test_auto_keeps_the_cst_design_when_the_refinement_cannot_start(monkeypatch)
     assert run.params == "auto" and run.rms_dcp == pytest.approx(cst.rms_dcp)
     assert run.evaluations == cst.evaluations + 9
     assert "refinement: XFOIL failed on the refinement's base" in run.result.message
+
+
+def test_a_stage_whose_every_difference_fails_keeps_its_base():
+    from aerolab.airfoil.refine import _stage
+
+    r0 = np.ones(30)
+
+    class FailsAway:  # the solver fails everywhere but at the base
+        def evaluate(self, V):
+            return np.full((np.atleast_2d(V).shape[0], 1), np.inf), None
+
+    v, r, used, records, stalled = _stage(
+        FailsAway(), 4, r0, 10_000, 1e-3, 0, row_weights=np.full(10, 0.2)
+    )
+    assert stalled and not records and used == 8
+    np.testing.assert_array_equal(v, 0.0)
+    np.testing.assert_array_equal(r, r0)

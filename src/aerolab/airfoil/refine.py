@@ -323,7 +323,7 @@ def _stage(
     the design reports). A failed centre ``r0`` (XFOIL on the stage's base) is stepped off:
     its residuals are taken as the mean of the central-difference pairs around it."""
     L = np.zeros((0, m)) if smooth is None else np.asarray(smooth, dtype=float)
-    w = np.ones(r0.size)  # the row weights, sized to the residuals of each Jacobian batch
+    w = np.ones(r0.size)  # the row weights, sized to the residuals once they are known
 
     def objective(vs: np.ndarray, rs: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore"):  # a failed point's rows (inf) under a zero weight
@@ -347,17 +347,17 @@ def _stage(
         E = step * np.eye(m)
         R = evaluate(np.vstack([v + E, v - E]))
         used += 2 * m
-        if r.size != R.shape[1]:  # a failed centre's row of one inf
-            r = np.full(R.shape[1], np.inf)
-        w = padded(row_weights, R.shape[1])
         J = _jacobian(R[:m], R[m:], r, step)
-        pairs = np.all(np.isfinite(R[:m]), axis=1) & np.all(np.isfinite(R[m:]), axis=1)
-        if J is None or not (np.all(np.isfinite(r)) or pairs.any()):
+        if J is None:
             stalled = True
             break
-        # a failed centre (XFOIL on the stage's base): its residuals as the mean of the pairs
-        # around it, to second order in the step
-        r_lin = r if np.all(np.isfinite(r)) else 0.5 * np.mean(R[:m][pairs] + R[m:][pairs], 0)
+        w = padded(row_weights, J.shape[0])
+        r_lin = r
+        if not np.all(np.isfinite(r)):  # a failed centre (XFOIL on the stage's base)
+            r = np.full(J.shape[0], np.inf)  # (a failed point is one inf)
+            # its residuals as the mean of the pairs around it, to second order in the step
+            pairs = np.all(np.isfinite(R[:m]), axis=1) & np.all(np.isfinite(R[m:]), axis=1)
+            r_lin = 0.5 * np.mean(R[:m][pairs] + R[m:][pairs], axis=0)
         U, S, Vt = np.linalg.svd(np.vstack([w[:, None] * J, L]), full_matrices=False)
         g = U.T @ np.concatenate([w * r_lin, L @ v])
         C = np.array([v - Vt.T @ (S / (S**2 + (lam * S[0]) ** 2) * g) for lam in DAMPING])
