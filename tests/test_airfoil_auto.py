@@ -371,3 +371,13 @@ def test_a_stage_whose_every_difference_fails_keeps_its_base():
     assert stalled and not records and used == 8
     np.testing.assert_array_equal(v, 0.0)
     np.testing.assert_array_equal(r, r0)
+
+
+def test_auto_takes_every_keyword_of_design():
+    import inspect
+
+    from aerolab.airfoil.inverse import DESIGN_KEYWORDS
+    from aerolab.airfoil.refine import design_auto
+
+    assert "xfoil_panels" in DESIGN_KEYWORDS and "params" not in DESIGN_KEYWORDS
+    assert tuple(inspect.signature(design_auto).parameters)[2:] == DESIGN_KEYWORDS

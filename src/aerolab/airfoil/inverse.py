@@ -27,6 +27,7 @@ with ``repanel(n_panels)``), so that any realizable target is matched.
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -367,30 +368,8 @@ def design(
     if isinstance(params, str) and params.strip().lower() == "auto":
         from aerolab.airfoil.refine import design_auto
 
-        return design_auto(
-            target,
-            start,
-            method=method,
-            executor=executor,
-            solver=solver,
-            journal=journal,
-            options=options,
-            n_panels=n_panels,
-            min_thickness=min_thickness,
-            closed_te=closed_te,
-            precondition=precondition,
-            rms_goal=rms_goal,
-            xs=xs,
-            quiet=quiet,
-            journal_repair=journal_repair,
-            te_gap=te_gap,
-            weights=weights,
-            constraints=constraints,
-            re=re,
-            ncrit=ncrit,
-            xfoil_timeout=xfoil_timeout,
-            xfoil_panels=xfoil_panels,
-        )
+        given = locals()
+        return design_auto(target, start, **{k: given[k] for k in DESIGN_KEYWORDS})
     t0 = time.perf_counter()
     points = tuple(target) if isinstance(target, list | tuple) else (target,)
     if not points:
@@ -492,6 +471,11 @@ def design(
         re=None if re is None else float(re),
         ncrit=float(ncrit),
     )
+
+
+#: `design`'s keywords after ``params``: those of ``params="auto"`` (`refine.design_auto`),
+#: which passes them on to its CST stage.
+DESIGN_KEYWORDS = tuple(inspect.signature(design).parameters)[3:]
 
 
 def _design_te_gap(

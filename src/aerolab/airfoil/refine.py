@@ -26,6 +26,7 @@ import numpy as np
 
 from aerolab.airfoil.geometry import Airfoil, shape_error
 from aerolab.airfoil.inverse import (
+    DESIGN_KEYWORDS,
     Constraints,
     CpMismatch,
     DesignFailures,
@@ -624,6 +625,7 @@ def design_auto(
     ``parameters`` are the last stage's mode amplitudes (``nm_0`` ...; their start values 0,
     that stage's base).
     """
+    given = locals()  # the keywords of design() (DESIGN_KEYWORDS), for the CST stage
     t0 = time.perf_counter()
     opts = dict(options or {})
     maxfev = int(opts.pop("maxfev", AUTO_MAXFEV))
@@ -640,23 +642,11 @@ def design_auto(
             target,
             start,
             "cst:8",
-            method=method,
-            executor=pool,
-            solver=solver,
-            journal=journal,
-            options={**opts, "maxfev": min(CST_EVALUATIONS, maxfev)},
-            n_panels=n_panels,
-            min_thickness=min_thickness,
-            closed_te=closed_te,
-            precondition=precondition,
-            rms_goal=rms_goal,
-            xs=xs,
-            quiet=quiet,
-            journal_repair=journal_repair,
-            te_gap=te_gap,
-            weights=weights,
-            constraints=constraints,
-            **xf,
+            **{
+                **{k: given[k] for k in DESIGN_KEYWORDS},
+                "executor": pool,
+                "options": {**opts, "maxfev": min(CST_EVALUATIONS, maxfev)},
+            },
         )
         left = maxfev - first.evaluations
         if (rms_goal is not None and first.rms_dcp <= rms_goal) or left < 10:
